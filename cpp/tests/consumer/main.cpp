@@ -1,0 +1,8 @@
+#include <legofn/version.hpp>
+
+#include <iostream>
+
+int main() {
+  std::cout << legofn::version() << "\n";
+  return 0;
+}

@@ -1,0 +1,8 @@
+#include <gtest/gtest.h>
+
+#include "legofn/version.hpp"
+
+TEST(Version, IsSemver) {
+  const std::string v = legofn::version();
+  EXPECT_EQ(std::count(v.begin(), v.end(), '.'), 2);
+}

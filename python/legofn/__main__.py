@@ -1,0 +1,5 @@
+import sys
+
+from legofn.cli import main
+
+sys.exit(main())
