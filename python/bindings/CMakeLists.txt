@@ -6,3 +6,5 @@ pybind11_add_module(_core ${LEGOFN_BIND_SOURCES})
 target_link_libraries(_core PRIVATE legofn::core)
 target_compile_options(_core PRIVATE -Wall -Wextra -Werror)
 install(TARGETS _core LIBRARY DESTINATION legofn COMPONENT python)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/config/sensors/ DESTINATION legofn/presets COMPONENT python
+        FILES_MATCHING PATTERN "*.yaml")

@@ -29,5 +29,6 @@ inline PointsArray to_array(const PointCloud& cloud) {
 void bind_registration(py::module_& m);
 void bind_pipeline(py::module_& m);
 void bind_sim(py::module_& m);
+void bind_frontend(py::module_& m);
 
 }  // namespace legofn::bindings

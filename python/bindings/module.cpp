@@ -16,4 +16,5 @@ PYBIND11_MODULE(_core, m) {
   legofn::bindings::bind_registration(m);
   legofn::bindings::bind_pipeline(m);
   legofn::bindings::bind_sim(m);
+  legofn::bindings::bind_frontend(m);
 }
