@@ -1,17 +1,138 @@
-"""`legofn run` (not built yet)."""
+"""`legofn run DATA`: SLAM over a recording, one run folder out."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
+from pathlib import Path
 
 from legofn.commands import add_command
+from legofn.errors import InputError
+
+LOOP_METHODS = ["fn", "icp", "gicp", "none"]
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
-    return add_command(sub, "run", "(not built yet)", "legofn run --help")
+    p = add_command(
+        sub,
+        "run",
+        "run SLAM over a recording (KITTI folder, PCD/PLY folder, ROS bag, pcap)",
+        "legofn run ../shared/data/kitti-raw-sfnd-seq --sensor hdl64 --out runs/kitti-raw",
+    )
+    p.add_argument("data", help="recording: folder of scans, KITTI sequence, .bag, .db3, .mcap")
+    p.add_argument("--sensor", default="auto", help="sensor preset name or YAML file (auto)")
+    p.add_argument("--config", help="YAML file overriding the default configuration")
+    p.add_argument("--out", help="run folder (default: runs/<data>-<time>)")
+    p.add_argument("--gt", help="ground truth (KITTI or TUM poses) to evaluate against")
+    p.add_argument("--start", type=int, default=0, help="first scan index")
+    p.add_argument("--max-frames", type=int, help="process at most N scans")
+    p.add_argument("--loop", choices=LOOP_METHODS, default="fn", help="loop closure method")
+    p.add_argument("--loop-candidates", choices=["distance", "descriptor", "both"])
+    p.add_argument("--no-dynamic-removal", action="store_true", help="keep moving objects")
+    p.add_argument("--topic", help="PointCloud2 topic in a bag (default: the only one)")
+    p.add_argument("--format", help="force a loader (see `legofn info --help`)")
+    p.add_argument("--labels", help="folder of per-point .label files to score dynamic removal")
+    p.add_argument("--no-report", action="store_true", help="skip the HTML report")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def build_config(args: argparse.Namespace) -> dict:
+    from legofn.pipeline import default_config, merge_config
+
+    config = default_config()
+    if args.config:
+        import yaml
+
+        path = Path(args.config)
+        try:
+            override = yaml.safe_load(path.read_text()) or {}
+        except (OSError, yaml.YAMLError) as e:
+            raise InputError(path, f"cannot read config ({e})") from None
+        if not isinstance(override, dict):
+            raise InputError(path, "config must be a mapping of sections")
+        config = merge_config(config, override, source=str(path))
+    config.setdefault("loop", {})["method"] = args.loop
+    if args.loop_candidates:
+        config["loop"]["candidates"] = args.loop_candidates
+    if args.no_dynamic_removal:
+        config.setdefault("dynamic_removal", {})["enabled"] = False
+    return config
+
+
+def resolve_sensor(name: str, dataset):
+    from legofn.sensors import detect_sensor, load_preset
+
+    if name != "auto":
+        return load_preset(name), f"--sensor {name}"
+    preset_name, reason = detect_sensor(dataset[0])
+    return load_preset(preset_name), reason
 
 
 def main(args: argparse.Namespace) -> int:
-    print("legofn run: not built yet", file=sys.stderr)
-    return 2
+    from legofn.datasets import open_dataset
+    from legofn.pipeline import Pipeline
+    from legofn.runner import RunOptions, run_sequence
+
+    dataset = open_dataset(args.data, format=args.format, topic=args.topic)
+    if args.start < 0 or args.start >= len(dataset):
+        raise InputError(args.data, f"--start {args.start} is outside 0..{len(dataset) - 1}")
+    sensor, reason = resolve_sensor(args.sensor, dataset)
+    out = Path(args.out or f"runs/{Path(args.data).stem}-{time.strftime('%Y%m%d-%H%M%S')}")
+    config = build_config(args)
+    config["sensor"] = sensor.name
+    pipeline = Pipeline(config, sensor=sensor)
+    if not args.quiet:
+        print(
+            f"legofn run: {len(dataset)} scans from {args.data} ({dataset.loader}); "
+            f"sensor {sensor.name} ({reason}); loop {args.loop}; out {out}",
+            file=sys.stderr,
+        )
+    opts = RunOptions(out_dir=out, start=args.start, max_frames=args.max_frames)
+    summary = run_sequence(dataset, pipeline, opts, pipeline.resolved_config())
+
+    gt = args.gt
+    if gt is None and dataset.gt_poses is not None:
+        # The dataset's own ground truth (already in the first scan's LiDAR frame) goes beside
+        # the results so the run folder evaluates on its own.
+        from legofn.io import write_poses_kitti
+
+        first, last = args.start, args.start + summary["frames"]
+        gt = out / "gt_poses_kitti.txt"
+        write_poses_kitti(gt, rebase(dataset.gt_poses[first:last]))
+    if gt:
+        from legofn.eval import evaluate_run
+        from legofn.runner import write_summary
+
+        summary["ate"] = evaluate_run(out, gt)
+        write_summary(out, summary)
+    report = None
+    if not args.no_report:
+        from legofn.report import write_report
+
+        report = write_report(out, gt_path=gt)
+    print_summary(summary, out, report)
+    return 130 if summary["interrupted"] else 0
+
+
+def rebase(poses):
+    """Poses relative to the first one: the run's world frame is the first processed scan."""
+    import numpy as np
+
+    return np.linalg.inv(poses[0]) @ poses
+
+
+def print_summary(summary: dict, out: Path, report: Path | None) -> None:
+    line = (
+        f"{summary['frames']} scans in {summary['wall_time_s']:.1f} s "
+        f"({summary['scans_per_s']:.1f} scans/s, CPU {summary['cpu_percent']:.0f}%), "
+        f"path {summary['path_length_m']:.1f} m, "
+        f"loops {summary['loops_accepted']}/{summary['loops_tried']} accepted"
+    )
+    if "ate" in summary:
+        line += f", ATE RMSE {summary['ate']['rmse']:.3f} m (STD {summary['ate']['std']:.3f} m)"
+    print(line)
+    print(f"results: {out}")
+    if report:
+        print(f"report:  {report}")

@@ -1,0 +1,189 @@
+"""The run loop behind `legofn run`: dataset in, one run folder out.
+
+Everything a run produces goes to one folder; files that grow during the run (poses, timing)
+are flushed line by line so an interrupted run keeps what it had, and the rest is written
+atomically at the end (also after Ctrl-C).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import resource
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from legofn.io import TrajectoryWriter, write_pcd, write_poses_kitti, write_poses_tum
+from legofn.io.atomic import atomic_write_text
+
+LOOP_FIELDS = ["query", "match", "method", "fitness", "inliers", "accepted", "reason", "time_ms"]
+
+
+@dataclass
+class RunOptions:
+    out_dir: Path
+    start: int = 0
+    max_frames: int | None = None
+    progress: bool = True
+    map_format: str = "pcd"  # or "ply"
+
+
+@dataclass
+class RunState:
+    frames_done: int = 0
+    degenerate_scans: int = 0
+    skipped_scans: int = 0
+    invalid_points: int = 0
+    interrupted: bool = False
+    timestamps: list[float] = field(default_factory=list)
+
+
+def _progress(total: int, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        unit="scan",
+        disable=not enabled,
+        dynamic_ncols=True,
+        file=sys.stderr,
+        smoothing=0.1,
+    )
+
+
+class _TimingWriter:
+    """timing.csv: one row per scan, stage times in ms, flushed per row."""
+
+    def __init__(self, path: Path):
+        self._file = open(path, "w", newline="")  # noqa: SIM115 - closed in close()
+        self._writer: csv.writer | None = None
+        self._stages: list[str] = []
+
+    def write(self, scan: int, stages: dict[str, float]) -> None:
+        if self._writer is None:
+            self._stages = list(stages)
+            self._writer = csv.writer(self._file)
+            self._writer.writerow(["scan", *[f"{s}_ms" for s in self._stages]])
+        self._writer.writerow([scan, *[f"{stages.get(s, 0.0):.3f}" for s in self._stages]])
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def write_loops_csv(path: Path, events: list[dict]) -> None:
+    rows = [",".join(LOOP_FIELDS)]
+    for e in events:
+        rows.append(
+            ",".join(
+                [
+                    str(int(e["query"])),
+                    str(int(e["match"])),
+                    str(e["method"]),
+                    f"{float(e['fitness']):.6f}",
+                    str(int(e["inliers"])),
+                    "1" if e["accepted"] else "0",
+                    str(e["reason"]).replace(",", ";"),
+                    f"{float(e['time_ms']):.3f}",
+                ]
+            )
+        )
+    atomic_write_text(path, "\n".join(rows) + "\n")
+
+
+def path_length(poses: np.ndarray) -> float:
+    if len(poses) < 2:
+        return 0.0
+    return float(np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1).sum())
+
+
+def run_sequence(dataset, pipeline, options: RunOptions, resolved_config: dict) -> dict:
+    """Runs `pipeline` over `dataset` and writes the run folder. Returns summary.json's dict."""
+    out = Path(options.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "config.yaml", yaml.safe_dump(resolved_config, sort_keys=False))
+
+    stop = len(dataset)
+    if options.max_frames is not None:
+        stop = min(stop, options.start + options.max_frames)
+    indices = range(options.start, stop)
+    state = RunState()
+    traj = TrajectoryWriter(out / "poses_kitti.txt", out / "poses_tum.txt")
+    timing = _TimingWriter(out / "timing.csv")
+    usage0 = resource.getrusage(resource.RUSAGE_SELF)
+    t0 = time.perf_counter()
+    bar = _progress(len(indices), options.progress)
+    try:
+        for i in indices:
+            frame = dataset[i]
+            T = pipeline.process(
+                frame.points,
+                frame.timestamp,
+                intensity=frame.intensity,
+                ring=frame.ring,
+                time=frame.time,
+            )
+            info = pipeline.last_frame()
+            state.frames_done += 1
+            state.timestamps.append(float(frame.timestamp))
+            state.invalid_points += int(getattr(frame, "num_invalid", 0))
+            state.degenerate_scans += bool(info.get("degenerate", False))
+            state.skipped_scans += bool(info.get("skipped", False))
+            traj.write(frame.timestamp, T)
+            timing.write(i, info.get("times_ms", {}))
+            bar.update(1)
+    except KeyboardInterrupt:
+        state.interrupted = True
+        print("\ninterrupted: writing what was done", file=sys.stderr)
+    finally:
+        bar.close()
+        traj.close()
+        timing.close()
+
+    wall = time.perf_counter() - t0
+    usage1 = resource.getrusage(resource.RUSAGE_SELF)
+    cpu = (usage1.ru_utime - usage0.ru_utime) + (usage1.ru_stime - usage0.ru_stime)
+
+    # The optimised trajectory replaces the live one (same lines count, atomically).
+    poses = np.asarray(pipeline.trajectory()).reshape(-1, 4, 4)
+    stamps = np.asarray(state.timestamps[: len(poses)])
+    if len(poses) == state.frames_done:
+        write_poses_kitti(out / "poses_kitti.txt", poses)
+        write_poses_tum(out / "poses_tum.txt", stamps, poses)
+    events = list(pipeline.loop_events())
+    write_loops_csv(out / "loops.csv", events)
+    map_points = np.asarray(pipeline.map(), dtype=np.float64).reshape(-1, 3)
+    write_pcd(
+        out / "map.pcd", {"x": map_points[:, 0], "y": map_points[:, 1], "z": map_points[:, 2]}
+    )
+
+    summary = {
+        "method": resolved_config.get("loop", {}).get("method", "unknown"),
+        "dataset": getattr(dataset, "name", ""),
+        "frames": state.frames_done,
+        "interrupted": state.interrupted,
+        "wall_time_s": round(wall, 3),
+        "cpu_time_s": round(cpu, 3),
+        "cpu_percent": round(100.0 * cpu / wall, 1) if wall > 0 else 0.0,
+        "peak_rss_mb": round(usage1.ru_maxrss / 1024.0, 1),
+        "scans_per_s": round(state.frames_done / wall, 2) if wall > 0 else 0.0,
+        "path_length_m": round(path_length(poses), 3),
+        "loops_tried": len(events),
+        "loops_accepted": sum(bool(e["accepted"]) for e in events),
+        "degenerate_scans": state.degenerate_scans,
+        "skipped_scans": state.skipped_scans,
+        "invalid_points_dropped": state.invalid_points,
+        "map_points": int(len(map_points)),
+    }
+    summary.update(pipeline.stats() if hasattr(pipeline, "stats") else {})
+    write_summary(out, summary)
+    return summary
+
+
+def write_summary(out: Path, summary: dict) -> None:
+    atomic_write_text(Path(out) / "summary.json", json.dumps(summary, indent=2) + "\n")
