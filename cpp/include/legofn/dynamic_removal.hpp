@@ -1,0 +1,57 @@
+#pragma once
+
+#include <vector>
+
+#include "legofn/kdtree.hpp"
+#include "legofn/sensor.hpp"
+#include "legofn/types.hpp"
+
+namespace legofn {
+
+/// Paper step 2: moving objects (people, vehicles) are removed before a keyframe enters the map
+/// and the loop registration. A cluster is dynamic when both hold:
+///  - support: few of its points have a sub-map point within support_radius_m (KD-tree radius
+///    search, as the paper describes), i.e. nothing static was seen there before;
+///  - free space: many of its points lie where the previous keyframe's beams passed through
+///    (the earlier scan measured a longer range along the same ray), i.e. the space was empty.
+/// Requiring both keeps newly seen static objects (no support, but never seen through).
+struct DynamicRemovalConfig {
+  bool enabled = true;
+  double support_radius_m = 0.3;
+  double max_support_ratio = 0.3;     ///< dynamic only if at most this share has support
+  double see_through_margin_m = 0.6;  ///< previous range must exceed ours by this much
+  double min_free_ratio = 0.3;        ///< dynamic only if at least this share was seen through
+  int min_cluster_points = 10;        ///< smaller clusters are left to the segmentation
+};
+
+/// Minimum range per pixel of a spherical range image, for the free-space test.
+class RangeLookup {
+ public:
+  RangeLookup(const SensorModel& sensor, const PointCloud& points_lidar);
+  /// Measured range along the ray through p (LiDAR frame), or a negative value for no return.
+  double range_along(const Vec3& p) const;
+
+ private:
+  bool pixel(const Vec3& p, int& row, int& col) const;
+  const SensorModel& sensor_;
+  std::vector<float> range_;  ///< rows x columns, -1 = no return
+};
+
+class DynamicObjectFilter {
+ public:
+  DynamicObjectFilter(const SensorModel& sensor, const DynamicRemovalConfig& config);
+
+  /// Per-point "dynamic" flags for a clustered keyframe cloud (labels: 0 ground, > 0 cluster id,
+  /// ground is never dynamic). submap_world_tree indexes static map points in the world frame;
+  /// previous_lidar is the previous keyframe's cloud in its own LiDAR frame.
+  std::vector<bool> find_dynamic(const PointCloud& points_lidar, const std::vector<int>& labels,
+                                 const Pose& T_world_lidar, const KdTree* submap_world_tree,
+                                 const PointCloud& previous_lidar,
+                                 const Pose& T_world_previous) const;
+
+ private:
+  SensorModel sensor_;
+  DynamicRemovalConfig config_;
+};
+
+}  // namespace legofn

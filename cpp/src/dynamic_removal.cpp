@@ -1,0 +1,106 @@
+#include "legofn/dynamic_removal.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <unordered_map>
+
+#include "legofn/error.hpp"
+
+namespace legofn {
+
+RangeLookup::RangeLookup(const SensorModel& sensor, const PointCloud& points_lidar)
+    : sensor_(sensor),
+      range_(static_cast<std::size_t>(sensor.rows()) * static_cast<std::size_t>(sensor.columns),
+             -1.0f) {
+  if (sensor.rows() < 2 || sensor.columns < 1) {
+    throw InvalidInput("dynamic removal: the sensor model needs >= 2 beams and >= 1 column");
+  }
+  for (const Vec3& p : points_lidar) {
+    int row, col;
+    if (!pixel(p, row, col)) continue;
+    float& r = range_[static_cast<std::size_t>(row) * sensor_.columns + col];
+    const float d = static_cast<float>(p.norm());
+    // Keep the nearest return: a pixel is only "seen through" if even its nearest hit is behind.
+    if (r < 0.0f || d < r) r = d;
+  }
+}
+
+bool RangeLookup::pixel(const Vec3& p, int& row, int& col) const {
+  const double d = p.norm();
+  if (!(d > 1e-3) || !std::isfinite(d)) return false;
+  const auto& angles = sensor_.vertical_angles_rad;
+  const double elevation = std::asin(std::clamp(p.z() / d, -1.0, 1.0));
+  auto it = std::lower_bound(angles.begin(), angles.end(), elevation);
+  int r = static_cast<int>(it - angles.begin());
+  if (r == static_cast<int>(angles.size()) ||
+      (r > 0 && elevation - angles[r - 1] < angles[r] - elevation)) {
+    --r;
+  }
+  // Outside the vertical field of view by more than half a beam spacing: no pixel.
+  const double half_gap = 0.5 * (angles.back() - angles.front()) / (angles.size() - 1);
+  if (std::abs(elevation - angles[r]) > 1.5 * half_gap) return false;
+  const double azimuth = std::atan2(p.y(), p.x()) + M_PI;
+  col = std::min(static_cast<int>(azimuth / (2.0 * M_PI) * sensor_.columns), sensor_.columns - 1);
+  row = r;
+  return true;
+}
+
+double RangeLookup::range_along(const Vec3& p) const {
+  int row, col;
+  if (!pixel(p, row, col)) return -1.0;
+  return range_[static_cast<std::size_t>(row) * sensor_.columns + col];
+}
+
+DynamicObjectFilter::DynamicObjectFilter(const SensorModel& sensor,
+                                         const DynamicRemovalConfig& config)
+    : sensor_(sensor), config_(config) {}
+
+std::vector<bool> DynamicObjectFilter::find_dynamic(const PointCloud& points_lidar,
+                                                    const std::vector<int>& labels,
+                                                    const Pose& T_world_lidar,
+                                                    const KdTree* submap_world_tree,
+                                                    const PointCloud& previous_lidar,
+                                                    const Pose& T_world_previous) const {
+  if (labels.size() != points_lidar.size()) {
+    throw InvalidInput("dynamic removal: one label per point is needed");
+  }
+  std::vector<bool> dynamic(points_lidar.size(), false);
+  if (!config_.enabled || previous_lidar.empty()) return dynamic;
+
+  const RangeLookup previous(sensor_, previous_lidar);
+  const Pose T_previous_lidar = T_world_previous.inverse() * T_world_lidar;
+  struct Votes {
+    int points = 0, supported = 0, seen_through = 0;
+  };
+  std::unordered_map<int, Votes> votes;
+  std::vector<std::size_t> idx;
+  std::vector<double> sq;
+  for (std::size_t i = 0; i < points_lidar.size(); ++i) {
+    if (labels[i] <= 0) continue;
+    Votes& v = votes[labels[i]];
+    ++v.points;
+    if (submap_world_tree && submap_world_tree->size() > 0) {
+      std::size_t nn;
+      double d2;
+      const Vec3 pw = T_world_lidar * points_lidar[i];
+      if (submap_world_tree->nearest(pw, nn, d2) &&
+          d2 <= config_.support_radius_m * config_.support_radius_m) {
+        ++v.supported;
+      }
+    }
+    const Vec3 pp = T_previous_lidar * points_lidar[i];
+    const double seen = previous.range_along(pp);
+    if (seen > 0.0 && seen > pp.norm() + config_.see_through_margin_m) ++v.seen_through;
+  }
+  for (std::size_t i = 0; i < points_lidar.size(); ++i) {
+    if (labels[i] <= 0) continue;
+    const Votes& v = votes[labels[i]];
+    if (v.points < config_.min_cluster_points) continue;
+    const double support = static_cast<double>(v.supported) / v.points;
+    const double free = static_cast<double>(v.seen_through) / v.points;
+    dynamic[i] = support <= config_.max_support_ratio && free >= config_.min_free_ratio;
+  }
+  return dynamic;
+}
+
+}  // namespace legofn

@@ -1,0 +1,115 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <optional>
+
+#include "legofn/dynamic_removal.hpp"
+#include "legofn/error.hpp"
+
+using legofn::PointCloud;
+using legofn::Pose;
+using legofn::Vec3;
+
+namespace {
+
+struct Box {
+  Vec3 lo, hi;
+  int label;
+};
+
+legofn::SensorModel sensor16() {
+  legofn::SensorModel s;
+  for (int i = 0; i < 16; ++i) s.vertical_angles_rad.push_back((-15.0 + 2.0 * i) * M_PI / 180.0);
+  s.columns = 900;
+  return s;
+}
+
+// Ray/box slab test: distance to the first hit, if any.
+std::optional<double> hit(const Vec3& dir, const Box& b) {
+  double t0 = 0.0, t1 = std::numeric_limits<double>::max();
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(dir[a]) < 1e-12) {
+      if (0.0 < b.lo[a] || 0.0 > b.hi[a]) return std::nullopt;
+      continue;
+    }
+    double ta = b.lo[a] / dir[a], tb = b.hi[a] / dir[a];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  if (t0 > t1 || t0 <= 0.0) return std::nullopt;
+  return t0;
+}
+
+// Casts every beam of the sensor at a sensor at the origin against boxes; returns points+labels.
+void scan(const std::vector<Box>& boxes, PointCloud& pts, std::vector<int>& labels) {
+  const legofn::SensorModel s = sensor16();
+  for (double el : s.vertical_angles_rad) {
+    for (int c = 0; c < s.columns; ++c) {
+      const double az = -M_PI + (c + 0.5) * 2.0 * M_PI / s.columns;
+      const Vec3 dir(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+      double best = 1e9;
+      int label = -1;
+      for (const Box& b : boxes) {
+        if (auto t = hit(dir, b); t && *t < best) {
+          best = *t;
+          label = b.label;
+        }
+      }
+      if (label < 0) continue;
+      pts.push_back(best * dir);
+      labels.push_back(label);
+    }
+  }
+}
+
+}  // namespace
+
+TEST(DynamicRemoval, MovingPersonRemovedStaticAndNewObjectsKept) {
+  const Box wall{Vec3(10, -3, -1), Vec3(10.5, 3, 2), 1};
+  const Box pole{Vec3(5, 3, -1), Vec3(5.4, 3.4, 2), 2};
+  const Box person{Vec3(5, -0.3, -1), Vec3(5.4, 0.3, 0.8), 3};  // only in the current scan
+  const Box shed{Vec3(5, 4.5, -1), Vec3(6, 6, 1), 4};  // new, where the previous scan saw nothing
+  PointCloud prev, cur;
+  std::vector<int> prev_labels, cur_labels;
+  scan({wall, pole}, prev, prev_labels);
+  scan({wall, pole, person, shed}, cur, cur_labels);
+
+  const legofn::KdTree submap(prev);  // world = both LiDAR frames here
+  legofn::DynamicObjectFilter filter(sensor16(), {});
+  const auto dyn =
+      filter.find_dynamic(cur, cur_labels, Pose::Identity(), &submap, prev, Pose::Identity());
+  int removed[5] = {0, 0, 0, 0, 0}, total[5] = {0, 0, 0, 0, 0};
+  for (std::size_t i = 0; i < cur.size(); ++i) {
+    ++total[cur_labels[i]];
+    removed[cur_labels[i]] += dyn[i];
+  }
+  ASSERT_GT(total[3], 10);
+  ASSERT_GT(total[4], 10);
+  EXPECT_EQ(removed[3], total[3]);  // the person
+  EXPECT_EQ(removed[1], 0);         // wall
+  EXPECT_EQ(removed[2], 0);         // pole
+  EXPECT_EQ(removed[4], 0);         // newly seen shed
+}
+
+TEST(DynamicRemoval, DisabledOrNoPreviousRemovesNothing) {
+  PointCloud cur;
+  std::vector<int> labels;
+  scan({{Vec3(5, -0.3, -1), Vec3(5.4, 0.3, 0.8), 1}}, cur, labels);
+  legofn::DynamicRemovalConfig off;
+  off.enabled = false;
+  const PointCloud prev = cur;
+  for (const auto& cfg : {off, legofn::DynamicRemovalConfig{}}) {
+    legofn::DynamicObjectFilter f(sensor16(), cfg);
+    const auto d = f.find_dynamic(cur, labels, Pose::Identity(), nullptr,
+                                  cfg.enabled ? PointCloud{} : prev, Pose::Identity());
+    for (bool b : d) EXPECT_FALSE(b);
+  }
+}
+
+TEST(DynamicRemoval, LabelCountMismatchThrows) {
+  legofn::DynamicObjectFilter f(sensor16(), {});
+  EXPECT_THROW(f.find_dynamic({Vec3(1, 0, 0)}, {}, Pose::Identity(), nullptr, {}, Pose::Identity()),
+               legofn::InvalidInput);
+}
