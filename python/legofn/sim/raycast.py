@@ -1,0 +1,231 @@
+"""Vectorised ray casting of one sweep against the ground and the scene's primitives.
+
+Culling: each primitive's horizontal circle and z extent give an azimuth span and an elevation
+span as seen from the sensor; only the rays of the range-image window inside both spans are
+tested (padded by the sensor's tilt, its yaw change and its travel during the sweep). The ray
+casting is exact for each candidate pair; the nearest hit per ray wins.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from legofn.sensors import SensorPreset
+from legofn.sim.ground import Ground
+from legofn.sim.scene import BOX, CYLINDER, ELLIPSOID, GROUND, Prims
+
+
+@dataclasses.dataclass
+class SensorRays:
+    """Beam geometry of a spinning LiDAR: row = beam (ascending elevation), column = firing."""
+
+    elevation_rad: np.ndarray  # (rows,)
+    azimuth_rad: np.ndarray  # (cols,), decreasing: the head spins clockwise seen from above
+    dirs: np.ndarray  # (rows, cols, 3) unit vectors in the sensor frame
+    column_time_s: np.ndarray  # (cols,) time of each firing since the sweep start
+    min_range_m: float
+    max_range_m: float
+    period_s: float
+
+    @staticmethod
+    def from_preset(p: SensorPreset) -> SensorRays:
+        el = p.vertical_angles_rad
+        # The sweep starts behind the sensor (azimuth pi) and turns clockwise, as Velodynes do.
+        az = np.pi - 2 * np.pi * (np.arange(p.columns) + 0.5) / p.columns
+        ce = np.cos(el)[:, None]
+        dirs = np.stack(
+            [
+                ce * np.cos(az)[None],
+                ce * np.sin(az)[None],
+                np.broadcast_to(np.sin(el)[:, None], (len(el), len(az))),
+            ],
+            -1,
+        )
+        t = p.scan_period_s * np.arange(p.columns) / p.columns
+        return SensorRays(el, az, dirs, t, p.min_range_m, p.max_range_m, p.scan_period_s)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.dirs.shape[:2]
+
+
+@dataclasses.dataclass
+class Hits:
+    """Per ray (rows, cols): range (inf = no return), label, reflectivity, cosine of the
+    incidence angle, whether it came from porous foliage, and the ground-only range."""
+
+    range_m: np.ndarray
+    label: np.ndarray
+    reflectivity: np.ndarray
+    cos_incidence: np.ndarray
+    foliage: np.ndarray
+
+
+def _intersect(p: Prims, idx: np.ndarray, o: np.ndarray, d: np.ndarray, rng, porous: bool):
+    """Entry range (inf for a miss) and surface normal of rays o + t d with primitives idx."""
+    c, s, yaw = p.center[idx], p.size[idx], p.yaw_rad[idx]
+    inf = np.full(len(idx), np.inf)
+    if p.kind == CYLINDER:
+        ox, oy = o[:, 0] - c[:, 0], o[:, 1] - c[:, 1]
+        a = d[:, 0] ** 2 + d[:, 1] ** 2
+        b = ox * d[:, 0] + oy * d[:, 1]
+        cc = ox * ox + oy * oy - s[:, 0] ** 2
+        disc = b * b - a * cc
+        ok = (disc > 0) & (a > 1e-12) & (cc > 0)
+        t = np.where(ok, (-b - np.sqrt(np.where(ok, disc, 0))) / np.where(a > 1e-12, a, 1), np.inf)
+        z = o[:, 2] + t * d[:, 2]
+        t = np.where((t > 0) & (z >= c[:, 2]) & (z <= c[:, 2] + s[:, 2]), t, np.inf)
+        n = np.stack([ox + t * d[:, 0], oy + t * d[:, 1], np.zeros(len(t))], 1)
+        return t, n
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    rel = o - c
+    lo = np.stack([cy * rel[:, 0] + sy * rel[:, 1], -sy * rel[:, 0] + cy * rel[:, 1], rel[:, 2]], 1)
+    ld = np.stack([cy * d[:, 0] + sy * d[:, 1], -sy * d[:, 0] + cy * d[:, 1], d[:, 2]], 1)
+    if p.kind == BOX:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / np.where(np.abs(ld) > 1e-12, ld, 1e-12)
+            t1, t2 = (-s - lo) * inv, (s - lo) * inv
+        tn, tf = np.minimum(t1, t2), np.maximum(t1, t2)
+        axis = np.argmax(tn, 1)
+        tmin, tmax = tn.max(1), tf.min(1)
+        t = np.where((tmin > 0) & (tmax >= tmin), tmin, inf)
+        nl = np.zeros_like(lo)
+        rows = np.arange(len(t))
+        nl[rows, axis] = -np.sign(ld[rows, axis])
+        n = np.stack([cy * nl[:, 0] - sy * nl[:, 1], sy * nl[:, 0] + cy * nl[:, 1], nl[:, 2]], 1)
+        return t, n
+    assert p.kind == ELLIPSOID
+    uo, ud = lo / s, ld / s
+    a = np.sum(ud * ud, 1)
+    b = np.sum(uo * ud, 1)
+    cc = np.sum(uo * uo, 1) - 1
+    disc = b * b - a * cc
+    ok = disc > 0
+    sq = np.sqrt(np.where(ok, disc, 0))
+    t_in, t_out = (-b - sq) / a, (-b + sq) / a
+    dens = p.density_per_m[idx]
+    if porous:
+        # Beer-Lambert foliage: the free path inside the crown is exponential with mean
+        # 1/density; beams that leave the crown before meeting a leaf pass through.
+        depth = rng.exponential(1.0, len(idx)) / np.maximum(dens, 1e-6)
+        t = np.maximum(t_in, 0) + depth
+        t = np.where(ok & (t_out > 0) & (t < t_out), t, np.inf)
+        n = rng.normal(size=(len(idx), 3))  # a leaf's orientation is random
+        n *= -np.sign(np.sum(n * d, 1))[:, None]
+        return t, n
+    t = np.where(ok & (t_in > 0), t_in, np.inf)
+    hp = uo + t[:, None] * ud
+    g = hp / s
+    n = np.stack([cy * g[:, 0] - sy * g[:, 1], sy * g[:, 0] + cy * g[:, 1], g[:, 2]], 1)
+    return t, n
+
+
+def _candidates(
+    p: Prims, sensor: SensorRays, origin: np.ndarray, yaw: float, pad
+) -> tuple[np.ndarray, np.ndarray]:
+    """(primitive index, flat ray index) pairs whose range-image windows may contain a hit."""
+    tilt_rad, yaw_pad_rad, travel_m = pad
+    rows, cols = sensor.shape
+    cxy, r_xy, z_lo, z_hi = p.bounds()
+    v = cxy - origin[:2]
+    dist = np.hypot(v[:, 0], v[:, 1])
+    r_pad = r_xy + travel_m + 0.05
+    keep = dist - r_pad < sensor.max_range_m
+    near = dist <= r_pad + 1e-3
+    az = np.arctan2(v[:, 1], v[:, 0]) - yaw
+    half = np.where(near, np.pi, np.arcsin(np.clip(r_pad / np.maximum(dist, 1e-9), 0, 1)))
+    half = half + yaw_pad_rad + tilt_rad * (1 + np.tan(np.abs(sensor.elevation_rad).max()))
+    d_near = np.maximum(dist - r_pad, 0.05)
+    d_far = dist + r_pad
+    zl, zh = z_lo - origin[2] - travel_m, z_hi - origin[2] + travel_m
+    el_lo = np.arctan2(zl, np.where(zl < 0, d_near, d_far)) - tilt_rad
+    el_hi = np.arctan2(zh, np.where(zh > 0, d_near, d_far)) + tilt_rad
+    r0 = np.searchsorted(sensor.elevation_rad, el_lo)
+    r1 = np.searchsorted(sensor.elevation_rad, el_hi, side="right")
+    full = half >= np.pi
+    step = 2 * np.pi / cols
+    c0 = np.floor((np.pi - (az + half)) / step - 0.5).astype(np.int64)
+    nc = np.where(full, cols, np.minimum(np.ceil(2 * half / step).astype(np.int64) + 2, cols))
+    c0 = np.where(full, 0, c0)
+    nr = np.maximum(r1 - r0, 0)
+    count = np.where(keep, nc * nr, 0)
+    prim = np.repeat(np.arange(len(p)), count)
+    if len(prim) == 0:
+        return prim, prim
+    start = np.cumsum(count) - count
+    k = np.arange(len(prim)) - start[prim]
+    nr_p = nr[prim]
+    col = (c0[prim] + k // nr_p) % cols
+    row = r0[prim] + k % nr_p
+    return prim, row * cols + col
+
+
+def cast(
+    prims: list[Prims],
+    ground: Ground,
+    sensor: SensorRays,
+    origins: np.ndarray,
+    rotations: np.ndarray,
+    rng: np.random.Generator,
+    porous: bool = True,
+) -> Hits:
+    """Casts every beam of one sweep; origins (cols, 3) and rotations (cols, 3, 3) are the
+    sensor pose at each column's firing time (equal for all columns without motion distortion)."""
+    rows, cols = sensor.shape
+    dirs = np.einsum("cij,rcj->rci", rotations, sensor.dirs).reshape(-1, 3)
+    orig = np.broadcast_to(origins[None], (rows, cols, 3)).reshape(-1, 3)
+    n_rays = rows * cols
+    rng_m = ground.intersect(orig, dirs, sensor.max_range_m)
+    label = np.full(n_rays, GROUND, dtype=np.uint32)
+    refl = np.full(n_rays, 0.25)
+    foliage = np.zeros(n_rays, dtype=bool)
+    gh = np.isfinite(rng_m)
+    normal = np.zeros((n_rays, 3))
+    normal[:, 2] = 1.0
+    if gh.any():
+        hp = orig[gh] + rng_m[gh, None] * dirs[gh]
+        normal[gh] = ground.normal(hp[:, 0], hp[:, 1])
+    mid = cols // 2
+    fwd = rotations[mid][:, 0]
+    yaw = float(np.arctan2(fwd[1], fwd[0]))
+    tilt = float(np.arccos(np.clip(rotations[:, 2, 2].min(), -1, 1)))
+    yaw_change = float(
+        np.abs(
+            np.angle(rotations[-1, 0, 0] + 1j * rotations[-1, 1, 0])
+            - np.angle(rotations[0, 0, 0] + 1j * rotations[0, 1, 0])
+        )
+        % (2 * np.pi)
+    )
+    yaw_change = min(yaw_change, 2 * np.pi - yaw_change)
+    travel = float(np.linalg.norm(origins[-1] - origins[0]))
+    pad = (tilt + 0.01, yaw_change + 0.01, travel)
+    for p in prims:
+        if len(p) == 0:
+            continue
+        pi, ri = _candidates(p, sensor, origins[mid], yaw, pad)
+        if len(pi) == 0:
+            continue
+        t, n = _intersect(p, pi, orig[ri], dirs[ri], rng, porous and p.kind == ELLIPSOID)
+        hit = (t < rng_m[ri]) & (t >= sensor.min_range_m * 0.5)
+        pi, ri, t, n = pi[hit], ri[hit], t[hit], n[hit]
+        if len(ri) == 0:
+            continue
+        best = rng_m.copy()
+        np.minimum.at(best, ri, t)
+        win = t == best[ri]
+        pi, ri, t, n = pi[win], ri[win], t[win], n[win]
+        rng_m[ri] = t
+        label[ri] = p.label[pi]
+        refl[ri] = p.reflectivity[pi]
+        foliage[ri] = porous and p.kind == ELLIPSOID
+        normal[ri] = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    cos_inc = np.abs(np.sum(normal * dirs, 1))
+    return Hits(
+        rng_m.reshape(rows, cols),
+        label.reshape(rows, cols),
+        refl.reshape(rows, cols),
+        cos_inc.reshape(rows, cols),
+        foliage.reshape(rows, cols),
+    )
