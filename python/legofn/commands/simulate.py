@@ -1,17 +1,80 @@
-"""`legofn simulate` (not built yet)."""
+"""`legofn simulate`: writes a simulated LiDAR sequence with exact ground truth."""
 
 from __future__ import annotations
 
 import argparse
-import sys
+import time
 
 from legofn.commands import add_command
 
+SCENARIOS = ["demo", "scene1", "scene2", "scene3", "farm", "orchard", "town"]
+
 
 def add_parser(sub) -> argparse.ArgumentParser:
-    return add_command(sub, "simulate", "(not built yet)", "legofn simulate --help")
+    p = add_command(
+        sub,
+        "simulate",
+        "simulate an orchard (or town) LiDAR sequence with exact ground truth",
+        "legofn simulate --scenario demo --sensor rs16 --seed 0 --out sim/demo",
+        description=(
+            "Simulates a spinning LiDAR driven through an orchard and writes a KITTI-style "
+            "folder: velodyne/*.bin, poses.txt, times.txt, labels/*.label (0 ground, 1 trunk, "
+            "2 canopy, 3 structure, 4 dynamic), point_times/*.bin, gnss.txt (TUM), "
+            "revisits.csv, boxes.json, meta.json. See docs/simulator.md."
+        ),
+    )
+    p.add_argument(
+        "--scenario",
+        default="demo",
+        choices=SCENARIOS,
+        help="scene and path (default demo); orchard and town need --trajectory",
+    )
+    p.add_argument(
+        "--sensor",
+        default="rs16",
+        help="sensor preset (rs16, vlp16, hdl32, hdl64, os1-64, ...) or YAML file",
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed; same seed, same bytes")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument(
+        "--frames", type=int, default=None, help="keep only the first N scans (after --stride)"
+    )
+    p.add_argument("--stride", type=int, default=1, help="keep every K-th scan")
+    p.add_argument(
+        "--trajectory", default=None, help="drive a KITTI, TUM or MTLS RTK-GNSS pose file"
+    )
+    p.add_argument(
+        "--ideal",
+        action="store_true",
+        help="switch every realism effect off (rigid, noiseless world)",
+    )
+    p.add_argument(
+        "--no-motion-distortion",
+        action="store_true",
+        help="all points of a sweep from its start pose",
+    )
+    return p
 
 
 def main(args: argparse.Namespace) -> int:
-    print("legofn simulate: not built yet", file=sys.stderr)
-    return 2
+    from legofn.sim import simulate, write_kitti
+
+    overrides = {"motion_distortion": False} if args.no_motion_distortion else {}
+    start = time.perf_counter()
+    seq = simulate(
+        scenario=args.scenario,
+        sensor=args.sensor,
+        seed=args.seed,
+        frames=args.frames,
+        stride=args.stride,
+        trajectory=args.trajectory,
+        realism="off" if args.ideal else "default",
+        **overrides,
+    )
+    out = write_kitti(seq, args.out)
+    m = seq.meta
+    print(
+        f"wrote {m['scans']} scans ({m['path_length_m']:.1f} m, {m['duration_s']:.1f} s, "
+        f"{len(seq.revisits)} revisit pairs) to {out} in {time.perf_counter() - start:.1f} s"
+    )
+    return 0

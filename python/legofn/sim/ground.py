@@ -6,10 +6,8 @@ import dataclasses
 
 import numpy as np
 
-# Ranges at which a ray is tested against the ground before refining the first crossing.
-_MARCH_M = np.array(
-    [0.3, 0.6, 1.0, 1.5, 2.2, 3.2, 4.5, 6.5, 9, 13, 18, 25, 35, 50, 70, 100, 140, 200]
-)
+# Samples per ray over the range bracket where it can meet the ground.
+_MARCH_SAMPLES = 10
 
 
 @dataclasses.dataclass
@@ -59,77 +57,92 @@ class Ground:
             h += base.height(gx, gy)
         return Ground(h, np.array([x0, y0], dtype=float), float(cell_m))
 
-    def _cell(self, x: np.ndarray, y: np.ndarray):
+    def __post_init__(self) -> None:
+        h = self.heights_m
+        # Bilinear patch coefficients per cell, h = a + b u + c v + d u v: one gather per lookup.
+        a, b = h[:-1, :-1], h[1:, :-1] - h[:-1, :-1]
+        c, d = h[:-1, 1:] - h[:-1, :-1], h[1:, 1:] - h[1:, :-1] - h[:-1, 1:] + h[:-1, :-1]
+        self._coef = np.stack([a, b, c, d], -1).reshape(-1, 4)
+        self.min_height_m, self.max_height_m = float(h.min()), float(h.max())
+
+    def _patch(self, x: np.ndarray, y: np.ndarray):
         nx, ny = self.heights_m.shape
-        u = np.clip((x - self.origin_xy_m[0]) / self.cell_m, 0, nx - 1.000001)
-        v = np.clip((y - self.origin_xy_m[1]) / self.cell_m, 0, ny - 1.000001)
+        u = np.clip((np.asarray(x, float) - self.origin_xy_m[0]) / self.cell_m, 0, nx - 1.000001)
+        v = np.clip((np.asarray(y, float) - self.origin_xy_m[1]) / self.cell_m, 0, ny - 1.000001)
         i, j = u.astype(np.int64), v.astype(np.int64)
-        return i, j, u - i, v - j
+        k = self._coef[i * (ny - 1) + j]
+        return k, u - i, v - j
 
     def height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        i, j, fu, fv = self._cell(np.asarray(x, float), np.asarray(y, float))
-        h = self.heights_m
-        return (h[i, j] * (1 - fu) + h[i + 1, j] * fu) * (1 - fv) + (
-            h[i, j + 1] * (1 - fu) + h[i + 1, j + 1] * fu
-        ) * fv
+        k, fu, fv = self._patch(x, y)
+        return k[..., 0] + k[..., 1] * fu + (k[..., 2] + k[..., 3] * fu) * fv
 
     def gradient(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        i, j, fu, fv = self._cell(np.asarray(x, float), np.asarray(y, float))
-        h = self.heights_m
-        dx = (
-            (h[i + 1, j] - h[i, j]) * (1 - fv) + (h[i + 1, j + 1] - h[i, j + 1]) * fv
+        k, fu, fv = self._patch(x, y)
+        return (k[..., 1] + k[..., 3] * fv) / self.cell_m, (
+            k[..., 2] + k[..., 3] * fu
         ) / self.cell_m
-        dy = (
-            (h[i, j + 1] - h[i, j]) * (1 - fu) + (h[i + 1, j + 1] - h[i + 1, j]) * fu
-        ) / self.cell_m
-        return dx, dy
 
     def normal(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         gx, gy = self.gradient(x, y)
         n = np.stack([-gx, -gy, np.ones_like(gx)], -1)
         return n / np.linalg.norm(n, axis=-1, keepdims=True)
 
+    def _f(self, o: np.ndarray, d: np.ndarray, r: np.ndarray) -> np.ndarray:
+        p = o + r[:, None] * d
+        return p[:, 2] - self.height(p[:, 0], p[:, 1])
+
+    def _newton(self, o: np.ndarray, d: np.ndarray, r: np.ndarray, steps: int) -> np.ndarray:
+        for _ in range(steps):
+            p = o + r[:, None] * d
+            gx, gy = self.gradient(p[:, 0], p[:, 1])
+            df = d[:, 2] - gx * d[:, 0] - gy * d[:, 1]
+            step = (p[:, 2] - self.height(p[:, 0], p[:, 1])) / np.where(
+                np.abs(df) > 1e-6, df, -1e-6
+            )
+            r = r - np.clip(step, -0.5, 0.5)
+        return r
+
     def intersect(self, origins: np.ndarray, dirs: np.ndarray, max_range_m: float) -> np.ndarray:
         """Range of the first ground crossing of each unit ray (inf if none within range).
 
-        March over fixed ranges to bracket the first sign change of f(r) = z(r) - h(x(r), y(r)),
-        refine by false position (Illinois), then polish with two Newton steps.
+        A ray can cross the ground only between the ranges where it passes the highest and the
+        lowest ground height; march over that bracket to find the first sign change of
+        f(r) = z(r) - h(x(r), y(r)), refine by false position (Illinois), polish with Newton.
         """
         t = np.full(len(origins), np.inf)
-        cand = np.flatnonzero(dirs[:, 2] < 0.2)
+        dz = dirs[:, 2]
+        oz = origins[:, 2]
+        with np.errstate(divide="ignore"):
+            inv = np.where(dz < -1e-9, -1.0 / np.minimum(dz, -1e-9), np.inf)
+        hi, lo = (
+            self.max_height_m + 1e-3,
+            self.min_height_m - 1e-3,
+        )  # strict brackets on flat ground
+        r_a = np.where(oz > hi, (oz - hi) * inv, 0.0)
+        r_b = np.where(dz < -1e-9, (oz - lo) * inv, max_range_m)
+        r_b = np.minimum(r_b, max_range_m)
+        cand = np.flatnonzero(r_a < r_b)
         if len(cand) == 0:
             return t
         o, d = origins[cand], dirs[cand]
-        r = _MARCH_M[_MARCH_M < max_range_m]
-        r = np.append(r, max_range_m)
-        pts = o[:, None, :] + r[None, :, None] * d[:, None, :]
+        r = r_a[cand, None] + (r_b - r_a)[cand, None] * np.linspace(0, 1, _MARCH_SAMPLES)[None]
+        pts = o[:, None, :] + r[..., None] * d[:, None, :]
         f = pts[..., 2] - self.height(pts[..., 0], pts[..., 1])
-        f0 = o[:, 2] - self.height(o[:, 0], o[:, 1])
         below = f < 0
-        hit = below.any(1) & (f0 > 0)
+        hit = below.any(1) & (f[:, 0] >= 0)
         k = np.argmax(below, 1)[hit]
-        o, d, f0 = o[hit], d[hit], f0[hit]
+        o, d, r, f = o[hit], d[hit], r[hit], f[hit]
         rows = np.arange(len(k))
-        a = np.where(k > 0, r[np.maximum(k - 1, 0)], 0.0)
-        fa = np.where(k > 0, f[hit][rows, np.maximum(k - 1, 0)], f0)
-        b, fb = r[k], f[hit][rows, k]
-
-        def fn(rr: np.ndarray) -> np.ndarray:
-            p = o + rr[:, None] * d
-            return p[:, 2] - self.height(p[:, 0], p[:, 1])
-
-        for _ in range(10):
-            c = b - fb * (b - a) / (fb - fa)
-            fc = fn(c)
+        a, fa = r[rows, k - 1], f[rows, k - 1]
+        b, fb = r[rows, k], f[rows, k]
+        for _ in range(6):
+            c = b - fb * (b - a) / np.where(fb != fa, fb - fa, 1e-12)
+            fc = self._f(o, d, c)
             left = fc * fb < 0  # root between c and b: c replaces a
             a = np.where(left, b, a)
             fa = np.where(left, fb, fa * 0.5)  # Illinois: halve the stale end
             b, fb = c, fc
-        for _ in range(2):
-            p = o + b[:, None] * d
-            gx, gy = self.gradient(p[:, 0], p[:, 1])
-            df = d[:, 2] - gx * d[:, 0] - gy * d[:, 1]
-            step = fn(b) / np.where(np.abs(df) > 1e-6, df, 1e-6)
-            b = b - np.where(np.abs(step) < 0.05, step, 0.0)  # grazing rays: keep the bracket
-        t[cand[hit]] = b
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        t[cand[hit]] = np.clip(self._newton(o, d, b, 2), lo, hi)
         return t

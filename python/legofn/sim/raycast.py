@@ -105,20 +105,21 @@ def _intersect(p: Prims, idx: np.ndarray, o: np.ndarray, d: np.ndarray, rng, por
     ok = disc > 0
     sq = np.sqrt(np.where(ok, disc, 0))
     t_in, t_out = (-b - sq) / a, (-b + sq) / a
+    t = np.where(ok & (t_in > 0), t_in, np.inf)
+    g = (uo + np.where(np.isfinite(t), t, 0)[:, None] * ud) / s
+    n = np.stack([cy * g[:, 0] - sy * g[:, 1], sy * g[:, 0] + cy * g[:, 1], g[:, 2]], 1)
     dens = p.density_per_m[idx]
-    if porous:
+    if porous and np.any(dens > 0):
         # Beer-Lambert foliage: the free path inside the crown is exponential with mean
         # 1/density; beams that leave the crown before meeting a leaf pass through.
         depth = rng.exponential(1.0, len(idx)) / np.maximum(dens, 1e-6)
-        t = np.maximum(t_in, 0) + depth
-        t = np.where(ok & (t_out > 0) & (t < t_out), t, np.inf)
-        n = rng.normal(size=(len(idx), 3))  # a leaf's orientation is random
-        n *= -np.sign(np.sum(n * d, 1))[:, None]
-        return t, n
-    t = np.where(ok & (t_in > 0), t_in, np.inf)
-    hp = uo + t[:, None] * ud
-    g = hp / s
-    n = np.stack([cy * g[:, 0] - sy * g[:, 1], sy * g[:, 0] + cy * g[:, 1], g[:, 2]], 1)
+        tp = np.maximum(t_in, 0) + depth
+        tp = np.where(ok & (t_out > 0) & (tp < t_out), tp, np.inf)
+        leaf = rng.normal(size=(len(idx), 3))  # a leaf's orientation is random
+        leaf *= -np.sign(np.sum(leaf * d, 1))[:, None]
+        vol = dens > 0
+        t = np.where(vol, tp, t)
+        n = np.where(vol[:, None], leaf, n)
     return t, n
 
 
@@ -153,13 +154,17 @@ def _candidates(
     count = np.where(keep, nc * nr, 0)
     prim = np.repeat(np.arange(len(p)), count)
     if len(prim) == 0:
-        return prim, prim
+        return prim, prim, d_near
     start = np.cumsum(count) - count
     k = np.arange(len(prim)) - start[prim]
     nr_p = nr[prim]
     col = (c0[prim] + k // nr_p) % cols
     row = r0[prim] + k % nr_p
-    return prim, row * cols + col
+    return prim, row * cols + col, np.maximum(dist - r_pad, 0.0)
+
+
+# Primitives are cast nearest first; a farther band skips rays already stopped in front of it.
+_BANDS_M = (0.0, 5.0, 12.0, 30.0, np.inf)
 
 
 def cast(
@@ -201,26 +206,33 @@ def cast(
     yaw_change = min(yaw_change, 2 * np.pi - yaw_change)
     travel = float(np.linalg.norm(origins[-1] - origins[0]))
     pad = (tilt + 0.01, yaw_change + 0.01, travel)
-    for p in prims:
-        if len(p) == 0:
-            continue
-        pi, ri = _candidates(p, sensor, origins[mid], yaw, pad)
-        if len(pi) == 0:
-            continue
-        t, n = _intersect(p, pi, orig[ri], dirs[ri], rng, porous and p.kind == ELLIPSOID)
-        hit = (t < rng_m[ri]) & (t >= sensor.min_range_m * 0.5)
-        pi, ri, t, n = pi[hit], ri[hit], t[hit], n[hit]
-        if len(ri) == 0:
-            continue
-        best = rng_m.copy()
-        np.minimum.at(best, ri, t)
-        win = t == best[ri]
-        pi, ri, t, n = pi[win], ri[win], t[win], n[win]
-        rng_m[ri] = t
-        label[ri] = p.label[pi]
-        refl[ri] = p.reflectivity[pi]
-        foliage[ri] = porous and p.kind == ELLIPSOID
-        normal[ri] = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    cands = [_candidates(p, sensor, origins[mid], yaw, pad) if len(p) else None for p in prims]
+    for lo, hi in zip(_BANDS_M[:-1], _BANDS_M[1:], strict=True):
+        for p, cand in zip(prims, cands, strict=True):
+            if cand is None or len(cand[0]) == 0:
+                continue
+            pi, ri, d_near = cand
+            dn = d_near[pi]
+            sel = np.flatnonzero((dn >= lo) & (dn < hi))
+            sel = sel[dn[sel] < rng_m[ri[sel]]]
+            if len(sel) == 0:
+                continue
+            pi_s, ri_s = pi[sel], ri[sel]
+            t, n = _intersect(p, pi_s, orig[ri_s], dirs[ri_s], rng, porous and p.kind == ELLIPSOID)
+            hit = (t < rng_m[ri_s]) & (t >= sensor.min_range_m * 0.5)
+            pi_s, ri_s, t, n = pi_s[hit], ri_s[hit], t[hit], n[hit]
+            if len(ri_s) == 0:
+                continue
+            best = rng_m.copy()
+            np.minimum.at(best, ri_s, t)
+            win = t == best[ri_s]
+            pi_s, ri_s, t, n = pi_s[win], ri_s[win], t[win], n[win]
+            rng_m[ri_s] = t
+            label[ri_s] = p.label[pi_s]
+            refl[ri_s] = p.reflectivity[pi_s]
+            vol = porous and p.kind == ELLIPSOID
+            foliage[ri_s] = (p.density_per_m[pi_s] > 0) if vol else False
+            normal[ri_s] = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
     cos_inc = np.abs(np.sum(normal * dirs, 1))
     return Hits(
         rng_m.reshape(rows, cols),

@@ -78,7 +78,8 @@ def apply(
         # At a depth edge the beam footprint covers both surfaces; the echo lands in between.
         nxt = np.roll(rng_m, -1, axis=1)
         both = np.isfinite(rng_m) & np.isfinite(nxt)
-        edge = both & (np.abs(nxt - rng_m) > r.mixed_pixel_edge_m)
+        jump = np.abs(np.where(both, nxt, 0) - np.where(both, rng_m, 0))
+        edge = both & (jump > r.mixed_pixel_edge_m)
         edge &= rng.random((rows, cols)) < r.mixed_pixel_prob
         er, ec = np.nonzero(edge)
         ec2 = (ec + 1) % cols

@@ -30,7 +30,7 @@ class Plan:
 
 
 def _demo() -> Plan:
-    b = Block(4, 20.0)
+    b = Block(4, 15.0)
     path = join(
         [
             b.aisle(2, True, x_from=2.0),
@@ -40,11 +40,11 @@ def _demo() -> Plan:
             b.aisle(2, True, x_to=12.0),
         ]
     )
-    return Plan([b], path, 1.3)
+    return Plan([b], path, 1.45)
 
 
 def _scene1() -> Plan:
-    b = Block(6, 56.0)
+    b = Block(6, 50.0)
     path = join(
         [
             b.aisle(2, True, x_from=1.0),
@@ -54,22 +54,22 @@ def _scene1() -> Plan:
             b.aisle(2, True, x_to=15.0),
         ]
     )
-    return Plan([b], path, 0.95)
+    return Plan([b], path, 0.82)
 
 
 def _scene2() -> Plan:
-    b = Block(8, 55.0)
+    b = Block(8, 50.0)
     aisles = [1, 2, 3, 4, 5, 6]
     s = b.serpentine(aisles)
     back = b.to_world(
         np.array([[-2.0, 5.5 * 4.5], [-6.0, 5.5 * 4.5], [-6.0, 0.5 * 4.5], [-2.0, 0.5 * 4.5]])
     )
     path = join([s, back, b.aisle(1, True, x_to=15.0)])
-    return Plan([b], path, 1.05, slope=(0.0, 0.0), bump_scale=0.25)
+    return Plan([b], path, 0.95, slope=(0.0, 0.0), bump_scale=0.25)
 
 
 def _scene3() -> Plan:
-    b = Block(5, 45.0)
+    b = Block(5, 30.0)
     loop = [
         b.aisle(2, True),
         b.headland_turn(2, 3, True),
@@ -79,11 +79,9 @@ def _scene3() -> Plan:
     path = join([*loop, *loop, b.aisle(2, True, x_to=8.0)])
     stops = [
         (s, d)
-        for s, d in zip(
-            np.arange(15.0, 220.0, 18.0), np.tile([4.0, 7.0, 3.0, 6.0], 4), strict=False
-        )
+        for s, d in zip(np.arange(15.0, 215.0, 40.0), [2.0, 5.0, 3.0, 4.0, 3.0], strict=False)
     ]
-    return Plan([b], path, 1.25, weave_m=0.12, stops=stops, people=3)
+    return Plan([b], path, 1.5, weave_m=0.12, stops=stops, people=3)
 
 
 def _farm() -> Plan:
@@ -98,9 +96,9 @@ def _farm() -> Plan:
             a.headland_turn(2, 3, True),
             a.aisle(3, False),
             np.array([[-8.0, ya(3)], [-8.0, road_s], [142.0, road_s], [142.0, ya(2)]]),
-            b.serpentine([2, 3, 4, 5, 6]),
-            np.array([[235.0, ya(6)], [235.0, 60 + ya(1)], [222.0, 60 + ya(1)]]),
-            c.serpentine([1, 2, 3], first_forward=False),
+            b.serpentine([2, 3, 4, 5]),
+            np.array([[142.0, ya(5)], [142.0, 60 + ya(1)]]),
+            c.serpentine([1, 2, 3]),
             np.array([[224.0, 60 + ya(3)], [230.0, road_n], [-10.0, road_n], [-10.0, ya(2)]]),
             a.aisle(2, True, x_to=30.0),
         ]
