@@ -8,17 +8,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from legofn.eval import Trajectory, ate, error_stats, evaluate, rpe_errors
+from legofn.eval import Trajectory, ate, error_stats, evaluate, load_trajectory, rpe_errors
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "evo-trajectories"
 TOL_M = 1e-6
 
 
 def _kitti(path: Path) -> Trajectory:
-    rows = np.loadtxt(path)
-    T = np.tile(np.eye(4), (len(rows), 1, 1))
-    T[:, :3, :] = rows.reshape(-1, 3, 4)
-    return Trajectory.from_matrices(T)
+    return load_trajectory(path, "kitti")
 
 
 def _evo_result(name: str) -> tuple[dict, np.ndarray]:
@@ -74,22 +71,14 @@ def test_summary_rpe_and_drift_on_kitti00(kitti_gt):
         error_stats(t_err)["rmse"], abs=1e-9
     )
     assert summary["poses_matched"] == len(kitti_gt)
-    # KITTI-style drift of ORB-SLAM2 on 00 is around 1 % (published: 0.70 % with loop closing)
-    assert 0.2 < summary["drift"]["t_err_pct"] < 3.0
-    assert 0.0 < summary["drift"]["r_err_deg_per_100m"] < 1.0
+    # the KITTI devkit's numbers for this estimate, as the ORB-SLAM2 paper (Mur-Artal and
+    # Tardos 2017, table II, stereo, sequence 00) publishes them: 0.70 % and 0.25 deg/100 m
+    assert summary["drift"]["t_err_pct"] == pytest.approx(0.70, abs=0.005)
+    assert summary["drift"]["r_err_deg_per_100m"] == pytest.approx(0.25, abs=0.005)
 
 
 def _tum(path: Path) -> Trajectory:
-    rows = np.loadtxt(path, comments="#")
-    x, y, z, w = (rows[:, 4:8] / np.linalg.norm(rows[:, 4:8], axis=1, keepdims=True)).T
-    R = np.stack(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    ).transpose(2, 0, 1)
-    return Trajectory(rows[:, 1:4], R, rows[:, 0])
+    return load_trajectory(path, "tum")
 
 
 def test_tum_freiburg_association_ate_rpe_match_evo():

@@ -37,7 +37,11 @@ def evaluate_run_full(
 
 
 def evaluate_run(run_dir: str | Path, gt_path: str | Path, align: str = "se3") -> dict:
-    """JSON-ready evaluation summary of a run folder (what summary.json stores under `ate`...)."""
-    summary = evaluate_run_full(run_dir, gt_path, align).summary
-    summary["gt_path"] = str(gt_path)
-    return summary
+    """What a run's summary.json stores under `ate`: the ATE statistics at the top level (rmse,
+    mean, median, std as eq. 11, min, max, n), plus align, scale, poses_matched, rpe, drift,
+    path lengths and gt_path."""
+    s = evaluate_run_full(run_dir, gt_path, align).summary
+    result = dict(s["ate"])
+    result.update({k: v for k, v in s.items() if k != "ate"})
+    result["gt_path"] = str(gt_path)
+    return result
