@@ -130,25 +130,27 @@ def _top_view_size(width_m: float, height_m: float, extra_in: float = 1.0) -> tu
 
 
 def timing_figure(timing: dict[str, np.ndarray]) -> Figure:
-    """Mean time per stage (bars) and total time per scan (line)."""
+    """Mean time per stage (bars, when the run logs stages) and total time per scan (line)."""
     stages = [k for k in timing if k.endswith("_ms") and k != "total_ms"]
     total = timing.get("total_ms")
     if total is None and stages:
         total = np.nansum([timing[k] for k in stages], axis=0)
-    fig, (ax_bar, ax_line) = plt.subplots(
-        1, 2, figsize=(10, 3.6), dpi=110, gridspec_kw={"width_ratios": [1, 1.4]}
-    )
-    means = [float(np.nanmean(timing[k])) for k in stages]
-    names = [k[:-3] for k in stages]
-    ax_bar.barh(names, means, color=EST_COLOR)
-    ax_bar.invert_yaxis()
-    ax_bar.set(xlabel="mean time per scan (ms)", title="Per-stage timing")
-    ax_bar.grid(alpha=0.3, axis="x")
+    if stages:
+        fig, (ax_bar, ax_line) = plt.subplots(
+            1, 2, figsize=(10, 3.6), dpi=110, gridspec_kw={"width_ratios": [1, 1.4]}
+        )
+        means = [float(np.nanmean(timing[k])) for k in stages]
+        ax_bar.barh([k[:-3] for k in stages], means, color=EST_COLOR)
+        ax_bar.invert_yaxis()
+        ax_bar.set(xlabel="mean time per scan (ms)", title="Per-stage timing")
+        ax_bar.grid(alpha=0.3, axis="x")
+    else:
+        fig, ax_line = plt.subplots(figsize=(7, 3.6), dpi=110)
     if total is not None:
         scans = timing.get("scan", np.arange(len(total)))
         ax_line.plot(scans, total, color=EST_COLOR, lw=0.8)
-        ax_line.axhline(np.nanmean(total), color=LOOP_COLOR, ls="--", lw=1,
-                        label=f"mean {np.nanmean(total):.1f} ms")  # fmt: skip
+        mean = float(np.nanmean(total))
+        ax_line.axhline(mean, color=LOOP_COLOR, ls="--", lw=1, label=f"mean {mean:.1f} ms")
         ax_line.legend(loc="upper right", fontsize=8)
     ax_line.set(xlabel="scan", ylabel="total (ms)", title="Time per scan")
     ax_line.grid(alpha=0.3)

@@ -13,7 +13,7 @@ from legofn.report import html, plots
 from legofn.report.rundata import RunData, read_run
 
 SUMMARY_ROWS = [
-    ("method", "loop closure"),
+    ("method", "method (loop closure)"),
     ("frames", "scans"),
     ("path_length_m", "path length (m)"),
     ("wall_time_s", "time consumption (s)"),
@@ -61,7 +61,7 @@ def write_report(run_dir: str | Path, gt_path: str | Path | None = None) -> Path
         sections.append(("Timing", html.note("timing.csv is missing.")))
 
     method = run.summary.get("method", "?")
-    subtitle = f"{run_dir.resolve()} · loop closure: {method} · {len(run.trajectory)} poses"
+    subtitle = f"{run_dir.resolve()} · method: {method} · {len(run.trajectory)} poses"
     out = run_dir / "report.html"
     out.write_text(html.page("LeGO-LOAM-FN run report", subtitle, sections), encoding="utf-8")
     return out
@@ -75,7 +75,9 @@ def _save(fig, run_dir: Path, name: str) -> Path:
 
 
 def _summary_table(run: RunData) -> str:
-    rows = [[label, run.summary[key]] for key, label in SUMMARY_ROWS if key in run.summary]
+    rows = [
+        [label, run.summary[key]] for key, label in SUMMARY_ROWS if run.summary.get(key) is not None
+    ]
     if not rows:
         return html.note("summary.json is missing: only the trajectory is shown.")
     return html.table(["", "value"], rows)
