@@ -64,3 +64,52 @@ def test_bad_position_files_name_file_and_line(tmp_path):
         read_position_file(f)
     with pytest.raises(InputError, match="no such file"):
         read_position_file(tmp_path / "missing.txt")
+
+
+def _write_fix_bag(path, stamps, lat, lon, alt, ros1: bool) -> None:
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
+    names = ("NavSatFix", "NavSatStatus", "Header", "Time")
+    prefix = ["sensor_msgs/msg/", "sensor_msgs/msg/", "std_msgs/msg/", "builtin_interfaces/msg/"]
+    Fix, Status, Header, Time = (ts.types[p + n] for p, n in zip(prefix, names, strict=True))
+    if ros1:
+        from rosbags.rosbag1 import Writer
+
+        writer, serialize = Writer(path), ts.serialize_ros1
+    else:
+        from rosbags.rosbag2 import Writer
+
+        writer, serialize = Writer(path, version=8), ts.serialize_cdr
+    with writer as w:
+        conn = w.add_connection("/gnss/fix", Fix.__msgtype__, typestore=ts)
+        for i, t in enumerate(stamps):
+            sec, nsec = int(t), int(round((t % 1) * 1e9))
+            header = Header(seq=i, stamp=Time(sec=sec, nanosec=nsec), frame_id="gps") if ros1 \
+                else Header(stamp=Time(sec=sec, nanosec=nsec), frame_id="gps")  # fmt: skip
+            status = Status(status=-1 if i == 3 else 2, service=1)  # one message without a fix
+            msg = Fix(header=header, status=status, latitude=lat[i], longitude=lon[i],
+                      altitude=alt[i], position_covariance=np.zeros(9),
+                      position_covariance_type=0)  # fmt: skip
+            w.write(conn, int(t * 1e9), serialize(msg, Fix.__msgtype__))
+
+
+@pytest.mark.parametrize("ros1", [False, True])
+def test_navsatfix_bag_is_position_only_ground_truth(tmp_path, ros1):
+    from legofn.eval import load_trajectory
+
+    lat0, lon0 = 41.6, 0.6  # Lleida
+    t = 1533110590.0 + np.arange(40) * 0.2
+    north = np.linspace(0, 30, 40)
+    lat = lat0 + np.degrees(north / 6.3626e6)  # about the meridian radius there
+    lon = np.full(40, lon0)
+    bag = tmp_path / ("fix.bag" if ros1 else "fix_ros2")
+    _write_fix_bag(bag, t, lat, lon, np.full(40, 200.0), ros1)
+    gt = load_trajectory(bag)
+    assert len(gt) == 39 and not gt.has_orientation  # the message without a fix is dropped
+    assert np.allclose(gt.stamps_s, np.delete(t, 3), atol=1e-6)
+    assert np.abs(gt.positions_m[:, 0]).max() < 1e-3  # due north
+    assert gt.positions_m[-1, 1] == pytest.approx(30.0, rel=0.01)
+    p = gt.positions_m
+    est = Trajectory(np.c_[p[:, 1], -p[:, 0], p[:, 2]], None, gt.stamps_s)  # yawed by 90 deg
+    assert evaluate(gt, est, rpe_deltas_m=(1.0,)).summary["ate"]["max"] < 1e-6

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from legofn.errors import InputError
 from legofn.eval.gnss import read_position_file
+from legofn.eval.gnss_bag import is_bag, read_navsatfix
 from legofn.eval.trajectory import Trajectory
 
 FORMATS = ("kitti", "tum", "xyz", "lla")
@@ -18,13 +19,16 @@ def load_trajectory(
     path: str | Path, format: str | None = None, positions_only: bool = False
 ) -> Trajectory:
     """Reads a trajectory: kitti (12 numbers a line), tum (t x y z qx qy qz qw), or GNSS
-    positions: xyz (t x y z, metres) or lla (t lat lon alt, degrees, converted to local ENU).
+    positions: xyz (t x y z, metres), lla (t lat lon alt, degrees, converted to local ENU), or
+    a bag (.bag, .db3, .mcap, ROS 2 bag folder) with one sensor_msgs/NavSatFix topic.
 
     format=None tells the format from the numbers per line (4 columns: lla when a header names
     latitude, else xyz). positions_only drops orientations, e.g. for TUM files written from
     GNSS fixes whose quaternions carry no information.
     """
     path = Path(path)
+    if is_bag(path):
+        return read_navsatfix(path)
     if format is not None and format not in FORMATS:
         raise InputError(path, f"unknown trajectory format '{format}' (use {', '.join(FORMATS)})")
     if not path.is_file():
