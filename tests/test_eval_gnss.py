@@ -1,10 +1,14 @@
 """GNSS ground truth: WGS84 -> local ENU, 4-column position files."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from legofn.errors import InputError
-from legofn.eval import Trajectory, evaluate, geodetic_to_enu
+from legofn.eval import Trajectory, evaluate, geodetic_to_enu, path_length_m
 from legofn.eval.gnss import WGS84_A_M, WGS84_E2, read_position_file
+
+DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
 
 
 def test_enu_of_exact_geometric_cases():
@@ -113,3 +117,30 @@ def test_navsatfix_bag_is_position_only_ground_truth(tmp_path, ros1):
     p = gt.positions_m
     est = Trajectory(np.c_[p[:, 1], -p[:, 0], p[:, 2]], None, gt.stamps_s)  # yawed by 90 deg
     assert evaluate(gt, est, rpe_deltas_m=(1.0,)).summary["ate"]["max"] < 1e-6
+
+
+def test_real_orchard_rtk_track_as_position_only_ground_truth(tmp_path):
+    """The MTLS orchard's RTK-GNSS track (UTM, 5 Hz, 769 m up and down tree rows) against an
+    estimate 1 % too long in another frame: SE(3) leaves the scale error, Sim(3) removes it."""
+    from legofn.eval import load_trajectory
+
+    src = DATA / "orchard-vlp16-mtls" / "GNSS_Track_data_sample.txt"
+    rows = np.loadtxt(src)
+    hhmmss = rows[:, 0]
+    t = (hhmmss // 10000) * 3600 + (hhmmss // 100 % 100) * 60 + hhmmss % 100
+    xyz = tmp_path / "rtk.txt"
+    np.savetxt(xyz, np.c_[t, rows[:, 2:5]], fmt="%.3f", header="t east north up")
+    gt = load_trajectory(xyz)
+    assert not gt.has_orientation and 700 < path_length_m(gt.positions_m) < 850
+    c, s = np.cos(2.0), np.sin(2.0)
+    R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    p = gt.positions_m - gt.positions_m[0]
+    est = Trajectory(1.01 * p @ R.T, None, gt.stamps_s)
+    se3 = evaluate(gt, est, "se3").summary
+    sim3 = evaluate(gt, est, "sim3").summary
+    # a segment's error is 1 % of its chord, and the chord is at most the path (the rows turn
+    # back every 91 m, so much less): between 0 and 1 %
+    assert 0.05 < se3["drift"]["t_err_pct"] <= 1.0 and se3["drift"]["r_err_deg_per_100m"] is None
+    assert sim3["drift"]["t_err_pct"] < 1e-6
+    assert se3["ate"]["rmse"] > 0.05
+    assert sim3["scale"] == pytest.approx(1 / 1.01, rel=1e-9) and sim3["ate"]["max"] < 1e-6
