@@ -19,7 +19,7 @@ import numpy as np
 import yaml
 
 from legofn.io import TrajectoryWriter, write_pcd, write_poses_kitti, write_poses_tum
-from legofn.io.atomic import atomic_write_text
+from legofn.io._atomic import atomic_open
 
 LOOP_FIELDS = ["query", "match", "method", "fitness", "inliers", "accepted", "reason", "time_ms"]
 
@@ -94,6 +94,11 @@ def write_loops_csv(path: Path, events: list[dict]) -> None:
             )
         )
     atomic_write_text(path, "\n".join(rows) + "\n")
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    with atomic_open(path) as f:
+        f.write(text)
 
 
 def path_length(poses: np.ndarray) -> float:

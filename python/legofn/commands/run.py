@@ -105,7 +105,9 @@ def main(args: argparse.Namespace) -> int:
         from legofn.eval import evaluate_run
         from legofn.runner import write_summary
 
-        summary["ate"] = evaluate_run(out, gt)
+        evaluation = evaluate_run(out, gt)
+        summary["ate"] = evaluation["ate"]
+        summary["evaluation"] = evaluation
         write_summary(out, summary)
     report = None
     if not args.no_report:
