@@ -14,7 +14,7 @@ def test_evaluate_run_has_ate_stats_at_top_level(tmp_path):
     gt = make_run(tmp_path / "run")
     result = evaluate_run(tmp_path / "run", gt)
     for key in ("rmse", "mean", "median", "std", "min", "max", "n"):
-        assert key in result
+        assert result[key] == result["ate"][key]
     assert result["n"] == result["poses_matched"] == 600
     assert 0.0 < result["std"] < result["rmse"] < 0.5  # the drifting estimate of make_run
     assert result["body_rotation_deg"] < 1.0  # same body frame

@@ -37,11 +37,9 @@ def evaluate_run_full(
 
 
 def evaluate_run(run_dir: str | Path, gt_path: str | Path, align: str = "se3") -> dict:
-    """What a run's summary.json stores under `ate`: the ATE statistics at the top level (rmse,
-    mean, median, std as eq. 11, min, max, n), plus align, scale, poses_matched, rpe, drift,
-    path lengths and gt_path."""
+    """JSON-ready evaluation of a run folder: the full summary of evaluate() (ate, rpe, drift,
+    align, scale, poses_matched, path lengths, body_rotation_deg) plus gt_path, with the ATE
+    statistics also at the top level (rmse, mean, median, std as eq. 11, min, max, n) so that
+    both result["ate"]["rmse"] and result["rmse"] work."""
     s = evaluate_run_full(run_dir, gt_path, align).summary
-    result = dict(s["ate"])
-    result.update({k: v for k, v in s.items() if k != "ate"})
-    result["gt_path"] = str(gt_path)
-    return result
+    return {**s["ate"], **s, "gt_path": str(gt_path)}
