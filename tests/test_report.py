@@ -122,6 +122,15 @@ def test_report_without_ground_truth_or_map(tmp_path):
     assert not (tmp_path / "run" / "error.png").exists()
 
 
+def test_report_with_unusable_ground_truth_says_why(tmp_path):
+    make_run(tmp_path / "run")
+    gt = tmp_path / "short_gt.txt"
+    write_poses_kitti(gt, orchard_drive()[:50])  # no stamps and 50 poses for 600 scans
+    page = write_report(tmp_path / "run", gt).read_text()
+    assert "Ground truth not used" in page and "counts must agree" in page
+    assert len(_images(page)) == 3  # trajectory, map, timing
+
+
 def _non_background_fraction(png: Path) -> float:
     from PIL import Image
 

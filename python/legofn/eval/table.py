@@ -77,7 +77,8 @@ def format_markdown(rows: list[Row], title: str = "") -> str:
     header = [title for _, title in COLUMNS]
     lines = [f"**{title}**", ""] if title else []
     lines.append("| " + " | ".join(header) + " |")
-    lines.append("|" + "|".join("---" if i == 0 else "---:" for i in range(len(header))) + "|")
+    text_columns = {"algorithm", "status"}
+    lines.append("|" + "|".join("---" if k in text_columns else "---:" for k, _ in COLUMNS) + "|")
     lines += ["| " + " | ".join(r.cells()) + " |" for r in rows]
     return "\n".join(lines) + "\n"
 

@@ -7,6 +7,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from legofn.errors import InputError
 from legofn.eval.files import load_trajectory
 from legofn.eval.run import evaluate_run_full
 from legofn.report import html, plots
@@ -35,8 +36,13 @@ def write_report(run_dir: str | Path, gt_path: str | Path | None = None) -> Path
     est_xy = run.trajectory.positions_m[:, :2]
     loops = run.accepted_loops()
 
+    evaluation, gt_problem = None, None
     if gt_path is not None:
-        evaluation = evaluate_run_full(run_dir, gt_path, run.summary.get("align", "se3"))
+        try:
+            evaluation = evaluate_run_full(run_dir, gt_path, run.summary.get("align", "se3"))
+        except InputError as e:  # the report still shows what the run produced
+            gt_problem = f"Ground truth not used: {e}"
+    if evaluation is not None:
         S = evaluation.ate.alignment
         gt_xy = load_trajectory(gt_path).positions_m[:, :2]
         est_in_gt = S.apply(run.trajectory.positions_m)[:, :2]
@@ -50,7 +56,7 @@ def write_report(run_dir: str | Path, gt_path: str | Path | None = None) -> Path
     else:
         traj_png = _save(plots.trajectory_figure(est_xy, None, loops), run_dir, "trajectory")
         sections.append(("Trajectory", html.figure(traj_png, "Estimated trajectory from above")))
-        sections.append(("Error over distance", html.note("No ground truth given.")))
+        sections.append(("Error over distance", html.note(gt_problem or "No ground truth given.")))
 
     sections.append(("Loops", _loop_section(run, traj_png)))
     sections.append(("Map", _map_section(run, est_xy)))
