@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 from pathlib import Path
 
 from legofn.commands import add_command
@@ -23,10 +24,13 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "run several loop-closure methods and peers on one recording: the paper's Table 1",
         "legofn compare ../shared/data/kitti-raw-sfnd-seq --methods fn,icp,kiss-icp "
         "--out runs/cmp -- --max-frames 50",
-        description="Runs each method in its own process (`legofn run --loop M`, peers through "
-        "`python -m legofn.peers`), measures wall time and CPU time the same way for all, and "
-        "prints path length, time, CPU occupancy (% of one core), ATE RMSE and STD. Writes "
-        "table.csv and table.md into --out. Arguments after `--` go to every `legofn run`.",
+        description=textwrap.fill(
+            "Runs each method in its own process (`legofn run --loop M`, peers through "
+            "`python -m legofn.peers`), measures wall time and CPU time the same way for all, and "
+            "prints path length, time, CPU occupancy (% of one core), ATE RMSE and STD. Writes "
+            "table.csv and table.md into --out. Arguments after `--` go to every `legofn run`.",
+            88,
+        ),
     )
     p.add_argument("data", help="recording, as for `legofn run`")
     _add_options(p)

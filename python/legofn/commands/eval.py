@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import textwrap
 
 from legofn.commands import add_command
 from legofn.errors import InputError
@@ -17,11 +18,16 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "eval",
         "accuracy of a trajectory against ground truth (ATE, RPE, drift)",
         "legofn eval --gt 00.txt --est runs/00/poses_kitti.txt --align se3",
-        description="ATE after alignment (RMSE, mean, median, STD as the paper's eq. 11, max), "
-        "RPE over 1/10/100 m, KITTI-style drift and path length. Poses are matched by "
-        "timestamp when both files have them (TUM, GNSS), else by index (KITTI).",
+        description=textwrap.fill(
+            "ATE after alignment (RMSE, mean, median, STD as the paper's eq. 11, max), "
+            "RPE over 1/10/100 m, KITTI-style drift and path length. Poses are matched by "
+            "timestamp when both files have them (TUM, GNSS), else by index (KITTI).",
+            88,
+        ),
     )
-    p.add_argument("--gt", required=True, help="ground truth: KITTI, TUM, or GNSS positions")
+    p.add_argument(
+        "--gt", required=True, help="ground truth: KITTI, TUM, GNSS positions or NavSatFix bag"
+    )
     p.add_argument("--est", required=True, help="estimated trajectory (KITTI or TUM)")
     p.add_argument("--format", choices=FORMATS, help="format of both files (default: by content)")
     p.add_argument("--gt-format", choices=FORMATS, help="format of the ground truth only")
