@@ -54,7 +54,7 @@ def test_rpe_10m_matches_evo_kitti00(kitti_gt, method):
     est = _kitti(DATA / f"KITTI_00_{method.upper()}.txt")
     evo_stats, evo_errors = _evo_result(f"{method}_rpe")
     pairs, t_err, _ = rpe_errors(kitti_gt, est, delta_m=10.0)
-    # the archives come from evo < 1.13, whose consecutive pairs skipped the segment starting
+    # the archives come from evo of early 2018, whose consecutive pairs skipped the segment starting
     # at the first pose; the rest is the same rule
     assert pairs[0, 0] == 0
     assert len(pairs) - 1 == len(evo_errors)

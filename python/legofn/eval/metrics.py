@@ -64,16 +64,16 @@ def ate(gt: Trajectory, est: Trajectory, align: str = "se3") -> AteResult:
     return AteResult(errors, aligned, S, error_stats(errors))
 
 
-def segment_pairs(gt_positions_m: np.ndarray, delta_m: float) -> np.ndarray:
-    """Consecutive pose pairs (K, 2) spaced by delta_m of ground-truth path.
+def segment_pairs(positions_m: np.ndarray, delta_m: float) -> np.ndarray:
+    """Consecutive pose pairs (K, 2) spaced by delta_m of path along the given positions.
 
     The first pose starts the first segment; a pose ends a segment once the path since the
-    previous end reaches delta_m (evo's consecutive-pairs rule since evo 1.13; older evo
-    dropped the first segment).
+    previous end reaches delta_m (evo's consecutive-pairs rule; evo's 2018 releases dropped
+    the segment that starts at the first pose).
     """
     if delta_m <= 0:
         raise InputError(None, f"segment length must be positive, got {delta_m}")
-    steps = np.linalg.norm(np.diff(gt_positions_m, axis=0), axis=1)
+    steps = np.linalg.norm(np.diff(positions_m, axis=0), axis=1)
     ends = [0]
     travelled = 0.0
     for i, step in enumerate(steps, start=1):
