@@ -40,3 +40,14 @@ def test_ground_truth_of_another_body_frame(tmp_path):
     # without the body rotation the 10 m relative motions point different ways
     naive = evaluate(load_trajectory(cam_gt), load_run_estimate(tmp_path / "run", False)).summary
     assert naive["rpe"]["10m"]["trans_m"]["rmse"] > 5.0
+
+
+def test_eval_command_accepts_a_run_folder(tmp_path, capsys):
+    import json
+
+    from legofn.cli import main
+
+    gt = make_run(tmp_path / "run")
+    assert main(["eval", "--gt", str(gt), "--est", str(tmp_path / "run"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["ate"] == evaluate_run(tmp_path / "run", gt)["ate"]

@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 import textwrap
+from pathlib import Path
 
 from legofn.commands import add_command
 from legofn.errors import InputError
-from legofn.eval import ALIGNMENTS, FORMATS, evaluate, load_trajectory
+from legofn.eval import ALIGNMENTS, FORMATS, evaluate, load_run_estimate, load_trajectory
 from legofn.eval.associate import DEFAULT_MAX_DIFF_S
 
 
@@ -28,7 +29,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument(
         "--gt", required=True, help="ground truth: KITTI, TUM, GNSS positions or NavSatFix bag"
     )
-    p.add_argument("--est", required=True, help="estimated trajectory (KITTI or TUM)")
+    p.add_argument("--est", required=True, help="estimated trajectory (KITTI, TUM or run folder)")
     p.add_argument("--format", choices=FORMATS, help="format of both files (default: by content)")
     p.add_argument("--gt-format", choices=FORMATS, help="format of the ground truth only")
     p.add_argument("--align", choices=ALIGNMENTS, default="se3", help="alignment (default se3)")
@@ -48,9 +49,13 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def main(args: argparse.Namespace) -> int:
     gt = load_trajectory(args.gt, args.gt_format or args.format, args.positions_only)
-    est = load_trajectory(args.est, args.format)
+    run_folder = Path(args.est).is_dir()
+    if run_folder:  # LiDAR poses of `legofn run`: the ground truth may be another body's
+        est = load_run_estimate(args.est, stamped=gt.stamps_s is not None)
+    else:
+        est = load_trajectory(args.est, args.format)
     try:
-        summary = evaluate(gt, est, args.align, args.max_diff).summary
+        summary = evaluate(gt, est, args.align, args.max_diff, body_frames=run_folder).summary
     except InputError as e:
         if e.path is not None:
             raise
