@@ -93,18 +93,21 @@ def test_tum_freiburg_association_ate_rpe_match_evo():
     est.align(ref, correct_scale=False)
 
     deltas = (0.1, 0.5)  # the sequence is 8 m long
-    ours = evaluate(_tum(gt_path), _tum(est_path), align="se3", rpe_deltas_m=deltas).summary
-    assert ours["poses_matched"] == ref.num_poses
+    ours = evaluate(_tum(gt_path), _tum(est_path), align="se3", rpe_deltas_m=deltas)
+    assert ours.summary["poses_matched"] == ref.num_poses
     ape = metrics.APE(metrics.PoseRelation.translation_part)
     ape.process_data((ref, est))
-    _assert_stats_match(ours["ate"], ape.get_all_statistics(), ref.num_poses)
+    _assert_stats_match(ours.summary["ate"], ape.get_all_statistics(), ref.num_poses)
     for delta in deltas:
         r = metrics.RPE(metrics.PoseRelation.translation_part, delta, metrics.Unit.meters)
         r.process_data((ref, est))
-        assert ours["rpe"][f"{delta:g}m"]["pairs"] == len(r.error)
-        _assert_stats_match(
-            ours["rpe"][f"{delta:g}m"]["trans_m"], r.get_all_statistics(), len(r.error)
-        )
+        pairs, t_err, _ = rpe_errors(ours.gt, ours.est, delta)
+        # evo up to about 1.31 drops the segment that starts at the first pose, later evo keeps
+        # it (as we do); the segment ends evo lists must be ours either way
+        skip = 0 if len(pairs) == len(r.error) else 1
+        assert pairs[skip:, 1].tolist() == list(r.delta_ids)
+        assert np.max(np.abs(t_err[skip:] - r.error)) < TOL_M
+        _assert_stats_match(error_stats(t_err[skip:]), r.get_all_statistics(), len(r.error))
 
 
 def test_sim3_alignment_matches_evo_freiburg():
@@ -119,6 +122,6 @@ def test_sim3_alignment_matches_evo_freiburg():
     _, _, evo_scale = est.align(ref, correct_scale=True)
     ape = metrics.APE(metrics.PoseRelation.translation_part)
     ape.process_data((ref, est))
-    ours = evaluate(_tum(gt_path), _tum(est_path), align="sim3", rpe_deltas_m=(0.5,)).summary
+    ours = evaluate(_tum(gt_path), _tum(est_path), align="sim3", rpe_deltas_m=()).summary
     assert ours["scale"] == pytest.approx(evo_scale, abs=1e-9)
     _assert_stats_match(ours["ate"], ape.get_all_statistics(), ref.num_poses)

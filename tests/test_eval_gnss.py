@@ -84,7 +84,11 @@ def _write_fix_bag(path, stamps, lat, lon, alt, ros1: bool) -> None:
     else:
         from rosbags.rosbag2 import Writer
 
-        writer, serialize = Writer(path, version=8), ts.serialize_cdr
+        try:  # rosbags >= 0.10 asks for the storage version, 0.9 has none
+            writer = Writer(path, version=8)
+        except TypeError:
+            writer = Writer(path)
+        serialize = ts.serialize_cdr
     with writer as w:
         conn = w.add_connection("/gnss/fix", Fix.__msgtype__, typestore=ts)
         for i, t in enumerate(stamps):
