@@ -1,0 +1,132 @@
+#pragma once
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cstddef>
+#include <limits>
+#include <vector>
+
+#include "legofn/registration/result.hpp"
+#include "legofn/types.hpp"
+
+// Internals shared by the registration methods (not part of the public API).
+namespace legofn::registration::detail {
+
+/// Normal equations of one linearisation: H dx = -b, error = sum of squared residuals.
+struct LinearSystem {
+  Mat6 H = Mat6::Zero();
+  Vec6 b = Vec6::Zero();
+  double error = 0.0;
+  std::size_t count = 0;  ///< terms that contributed
+  void add(const LinearSystem& o) {
+    H += o.H;
+    b += o.b;
+    error += o.error;
+    count += o.count;
+  }
+};
+
+/// Fixed-size chunks, summed in index order: the result is bit-identical for any thread count.
+constexpr std::size_t kChunkSize = 256;
+
+template <class Accumulator, class PerItem>
+Accumulator reduce_deterministic(std::size_t n, int num_threads, PerItem&& per_item) {
+  const std::size_t num_chunks = (n + kChunkSize - 1) / kChunkSize;
+  std::vector<Accumulator> partial(num_chunks);
+#pragma omp parallel for num_threads(std::max(1, num_threads)) schedule(dynamic, 4)
+  for (std::ptrdiff_t c = 0; c < static_cast<std::ptrdiff_t>(num_chunks); ++c) {
+    const std::size_t begin = static_cast<std::size_t>(c) * kChunkSize;
+    const std::size_t end = std::min(n, begin + kChunkSize);
+    for (std::size_t i = begin; i < end; ++i) per_item(i, partial[static_cast<std::size_t>(c)]);
+  }
+  Accumulator total;
+  for (const Accumulator& p : partial) total.add(p);
+  return total;
+}
+
+/// Runs per_item(i) for i in [0, n) in parallel; for work that writes only to slot i.
+template <class PerItem>
+void parallel_for(std::size_t n, int num_threads, PerItem&& per_item) {
+#pragma omp parallel for num_threads(std::max(1, num_threads)) schedule(dynamic, 256)
+  for (std::ptrdiff_t i = 0; i < static_cast<std::ptrdiff_t>(n); ++i)
+    per_item(static_cast<std::size_t>(i));
+}
+
+inline Mat3 skew(const Vec3& v) {
+  Mat3 m;
+  m << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
+  return m;
+}
+
+/// T * (Exp(dx.head<3>()), dx.tail<3>()): a rotation increment and a translation increment, both
+/// in the source frame. Every method's Jacobians and its 6x6 information use this (rot, trans).
+inline Pose apply_increment(const Pose& T, const Vec6& dx) {
+  Pose inc = Pose::Identity();
+  const double angle = dx.head<3>().norm();
+  if (angle > 1e-12) inc.linear() = Eigen::AngleAxisd(angle, dx.head<3>() / angle).matrix();
+  inc.translation() = dx.tail<3>();
+  Pose out = T * inc;
+  // Re-orthonormalise so rounding does not accumulate over many iterations.
+  out.linear() = Eigen::Quaterniond(out.linear()).normalized().toRotationMatrix();
+  return out;
+}
+
+inline bool step_converged(const Vec6& dx, const RegistrationOptions& o) {
+  return dx.head<3>().norm() < o.rotation_eps_rad && dx.tail<3>().norm() < o.translation_eps_m;
+}
+
+/// Solves the damped normal equations; zero when the system is degenerate.
+inline Vec6 solve_step(const LinearSystem& sys, double damping) {
+  const Mat6 H = sys.H + damping * Mat6::Identity();
+  const Eigen::LDLT<Mat6> ldlt(H);
+  if (ldlt.info() != Eigen::Success) return Vec6::Zero();
+  const Vec6 dx = ldlt.solve(-sys.b);
+  return dx.allFinite() ? dx : Vec6::Zero();
+}
+
+/// Gauss-Newton over nearest-neighbour associations, re-associated every iteration.
+/// The problem provides associate(T, iteration, all) (search, filter) and
+/// linearize(i, T, LinearSystem&) for source point i. With filter = true the problem starts
+/// with its association filter on; on convergence, if refine, it continues with every
+/// association (all = true) until it converges again, so the filter speeds up the approach
+/// without biasing the end point. The information matrix is the last Hessian.
+template <class Problem>
+RegistrationResult gauss_newton(Problem& problem, std::size_t num_source,
+                                const RegistrationOptions& options, bool filter = false,
+                                bool refine = true) {
+  RegistrationResult result;
+  Pose T = options.T_target_source_guess;
+  constexpr double kDamping = 1e-6;
+  constexpr std::size_t kMinTerms = 6;
+  bool all = !filter;
+  double last_step = std::numeric_limits<double>::infinity();
+  for (int it = 0; it < options.max_iterations; ++it) {
+    problem.associate(T, it, all);
+    const LinearSystem sys = reduce_deterministic<LinearSystem>(
+        num_source, options.num_threads,
+        [&](std::size_t i, LinearSystem& acc) { problem.linearize(i, T, acc); });
+    if (sys.count < kMinTerms) break;
+    const Vec6 dx = solve_step(sys, kDamping);
+    T = apply_increment(T, dx);
+    result.iterations = it + 1;
+    result.information = sys.H;
+    // The filtered objective moves a little with its subset: its phase ends at a 10x coarser
+    // step or once the steps stop shrinking, and the pass over every association (or NDT, in
+    // fn) settles the last digits.
+    const double step = dx.norm();
+    const bool filtered_done = !all && (step_converged(dx / 10.0, options) || step >= last_step);
+    last_step = step;
+    if (all ? step_converged(dx, options) : filtered_done) {
+      if (all || !refine) {
+        result.converged = true;
+        break;
+      }
+      all = true;
+    }
+  }
+  result.T_target_source = T;
+  return result;
+}
+
+}  // namespace legofn::registration::detail

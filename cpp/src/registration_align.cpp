@@ -1,0 +1,142 @@
+#include <cmath>
+#include <string>
+
+#include "legofn/error.hpp"
+#include "legofn/registration/align.hpp"
+#include "legofn/registration/methods.hpp"
+#include "legofn/registration/optimizer.hpp"
+
+namespace legofn::registration {
+
+namespace {
+
+struct FitnessSum {
+  double sq_dist = 0.0;
+  std::size_t count = 0;
+  void add(const FitnessSum& o) {
+    sq_dist += o.sq_dist;
+    count += o.count;
+  }
+};
+
+/// num_inliers and fitness (mean squared inlier distance) of the final transform.
+void score(const PreparedCloud& source, const PreparedCloud& target, double max_dist_m,
+           int num_threads, RegistrationResult& result) {
+  const double max_sq = max_dist_m * max_dist_m;
+  const Pose& T = result.T_target_source;
+  const FitnessSum sum = detail::reduce_deterministic<FitnessSum>(
+      source.size(), num_threads, [&](std::size_t i, FitnessSum& acc) {
+        std::size_t j = 0;
+        double sq = 0.0;
+        if (target.tree().nearest(T * source.points()[i], j, sq) && sq <= max_sq) {
+          acc.sq_dist += sq;
+          ++acc.count;
+        }
+      });
+  result.num_inliers = sum.count;
+  result.fitness = sum.count > 0 ? sum.sq_dist / static_cast<double>(sum.count) : 0.0;
+}
+
+void require(bool ok, const std::string& what) {
+  if (!ok) throw InvalidInput("registration options: " + what);
+}
+
+void validate(const RegistrationOptions& o) {
+  require(o.T_target_source_guess.matrix().allFinite(), "the initial guess is not finite");
+  require(o.max_correspondence_distance_m > 0.0, "max_correspondence_distance_m must be > 0");
+  require(o.max_iterations >= 1, "max_iterations must be >= 1");
+  require(o.num_neighbors >= 5, "num_neighbors must be >= 5");
+  require(o.num_threads >= 1, "num_threads must be >= 1");
+  require(o.translation_eps_m > 0.0 && o.rotation_eps_rad > 0.0, "eps must be > 0");
+  require(o.faster_gicp.sigma > 0.0 && o.faster_gicp.sigma_d > 0.0, "sigma must be > 0");
+  require(o.faster_gicp.min_kept_fraction > 0.0 && o.faster_gicp.min_kept_fraction <= 1.0,
+          "min_kept_fraction must be in (0, 1]");
+  require(o.ndt.resolution_m > 0.0, "ndt resolution_m must be > 0");
+  require(o.ndt.min_points_per_cell >= 4, "ndt min_points_per_cell must be >= 4");
+  require(o.ndt.outlier_ratio > 0.0 && o.ndt.outlier_ratio < 1.0, "outlier_ratio in (0, 1)");
+  require(o.ndt.max_step_m > 0.0, "ndt max_step_m must be > 0");
+  require(o.ndt.max_line_search_steps >= 1, "ndt max_line_search_steps must be >= 1");
+}
+
+bool needs_covariances(Method m) { return m != Method::kIcp && m != Method::kNdt; }
+
+}  // namespace
+
+Method method_from_string(const std::string& name) {
+  if (name == "icp") return Method::kIcp;
+  if (name == "plane_icp") return Method::kPlaneIcp;
+  if (name == "gicp") return Method::kGicp;
+  if (name == "faster_gicp") return Method::kFasterGicp;
+  if (name == "ndt") return Method::kNdt;
+  if (name == "fn") return Method::kFn;
+  throw InvalidInput("unknown registration method '" + name +
+                     "' (expected icp, plane_icp, gicp, faster_gicp, ndt or fn)");
+}
+
+std::string to_string(Method method) {
+  switch (method) {
+    case Method::kIcp:
+      return "icp";
+    case Method::kPlaneIcp:
+      return "plane_icp";
+    case Method::kGicp:
+      return "gicp";
+    case Method::kFasterGicp:
+      return "faster_gicp";
+    case Method::kNdt:
+      return "ndt";
+    case Method::kFn:
+      return "fn";
+  }
+  return "unknown";
+}
+
+RegistrationResult align(const PointCloud& source, const PointCloud& target, Method method,
+                         const RegistrationOptions& options) {
+  validate(options);
+  const bool covs = needs_covariances(method);
+  const PreparedCloud prepared_source(source, options, covs);
+  const PreparedCloud prepared_target(target, options, covs);
+  return align(prepared_source, prepared_target, method, options);
+}
+
+RegistrationResult align(const PreparedCloud& source, const PreparedCloud& target, Method method,
+                         const RegistrationOptions& options) {
+  validate(options);
+  if (needs_covariances(method) && (source.covariances().empty() || target.covariances().empty()))
+    throw InvalidInput("registration: " + to_string(method) +
+                       " needs clouds prepared with covariances");
+  RegistrationResult result;
+  switch (method) {
+    case Method::kIcp:
+      result = detail::align_icp(source, target, options);
+      break;
+    case Method::kPlaneIcp:
+      result = detail::align_plane_icp(source, target, options);
+      break;
+    case Method::kGicp:
+      result = detail::align_gicp(source, target, options);
+      break;
+    case Method::kFasterGicp:
+      result = detail::align_faster_gicp(source, target, options, true);
+      break;
+    case Method::kNdt:
+      result = detail::align_ndt(source, target, options);
+      break;
+    case Method::kFn: {
+      // The paper's loop registration: the filtered GICP brings the pose into NDT's basin, NDT
+      // on the voxel distributions refines it (section 2.3 steps 3 and 4).
+      const RegistrationResult coarse =
+          detail::align_faster_gicp(source, target, options, /*refine=*/false);
+      RegistrationOptions fine_options = options;
+      fine_options.T_target_source_guess = coarse.T_target_source;
+      result = detail::align_ndt(source, target, fine_options);
+      result.iterations += coarse.iterations;
+      break;
+    }
+  }
+  score(source, target, options.max_correspondence_distance_m, options.num_threads, result);
+  return result;
+}
+
+}  // namespace legofn::registration

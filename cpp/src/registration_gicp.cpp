@@ -1,0 +1,110 @@
+// Point-to-point ICP, point-to-plane ICP and GICP: one Gauss-Newton loop, three residuals.
+// Each linearize() finds the nearest target point of T * a itself, so the search and the
+// accumulation share one parallel pass.
+#include <Eigen/LU>
+
+#include "legofn/registration/methods.hpp"
+#include "legofn/registration/optimizer.hpp"
+
+namespace legofn::registration::detail {
+
+namespace {
+
+/// Jacobian of r = b - T * Exp(dx) * a at dx = 0 w.r.t. (rotation, translation).
+Eigen::Matrix<double, 3, 6> residual_jacobian(const Pose& T, const Vec3& a) {
+  Eigen::Matrix<double, 3, 6> J;
+  J.leftCols<3>() = T.linear() * skew(a);
+  J.rightCols<3>() = -T.linear();
+  return J;
+}
+
+/// Common part: the source, the target and the nearest-neighbour gate.
+struct NearestProblem {
+  const PreparedCloud& source;
+  const PreparedCloud& target;
+  double max_sq_dist;
+
+  void associate(const Pose&, int, bool) {}
+
+  /// Nearest target index of T * source[i] within the gate, or false.
+  bool nearest(std::size_t i, const Pose& T, Vec3& Ta, std::size_t& j) const {
+    Ta = T * source.points()[i];
+    double sq = 0.0;
+    return target.tree().nearest(Ta, j, sq) && sq <= max_sq_dist;
+  }
+};
+
+struct IcpProblem : NearestProblem {
+  void linearize(std::size_t i, const Pose& T, LinearSystem& acc) const {
+    Vec3 Ta;
+    std::size_t j = 0;
+    if (!nearest(i, T, Ta, j)) return;
+    const Vec3 r = target.points()[j] - Ta;
+    const auto J = residual_jacobian(T, source.points()[i]);
+    acc.H.noalias() += J.transpose() * J;
+    acc.b.noalias() += J.transpose() * r;
+    acc.error += r.squaredNorm();
+    ++acc.count;
+  }
+};
+
+struct PlaneIcpProblem : NearestProblem {
+  void linearize(std::size_t i, const Pose& T, LinearSystem& acc) const {
+    Vec3 Ta;
+    std::size_t j = 0;
+    if (!nearest(i, T, Ta, j)) return;
+    const Vec3& n = target.covariances()[j].normal;
+    if (n.isZero()) return;
+    const double r = n.dot(target.points()[j] - Ta);
+    const Vec6 J = (n.transpose() * residual_jacobian(T, source.points()[i])).transpose();
+    acc.H.noalias() += J * J.transpose();
+    acc.b.noalias() += J * r;
+    acc.error += r * r;
+    ++acc.count;
+  }
+};
+
+struct GicpProblem : NearestProblem {
+  void linearize(std::size_t i, const Pose& T, LinearSystem& acc) const {
+    Vec3 Ta;
+    std::size_t j = 0;
+    if (!nearest(i, T, Ta, j)) return;
+    const Mat3& R = T.linear();
+    // Segal et al.: the residual's covariance is C_target + R C_source R^T (paper eq. 5).
+    const Mat3 C =
+        target.covariances()[j].covariance + R * source.covariances()[i].covariance * R.transpose();
+    const Mat3 M = C.inverse();
+    const Vec3 r = target.points()[j] - Ta;
+    const auto J = residual_jacobian(T, source.points()[i]);
+    const Eigen::Matrix<double, 6, 3> JtM = J.transpose() * M;
+    acc.H.noalias() += JtM * J;
+    acc.b.noalias() += JtM * r;
+    acc.error += r.dot(M * r);
+    ++acc.count;
+  }
+};
+
+}  // namespace
+
+RegistrationResult align_icp(const PreparedCloud& source, const PreparedCloud& target,
+                             const RegistrationOptions& options) {
+  const double gate = options.max_correspondence_distance_m;
+  IcpProblem problem{{source, target, gate * gate}};
+  return gauss_newton(problem, source.size(), options);
+}
+
+RegistrationResult align_plane_icp(const PreparedCloud& source, const PreparedCloud& target,
+                                   const RegistrationOptions& options) {
+  const double gate = options.max_correspondence_distance_m;
+  PlaneIcpProblem problem{{source, target, gate * gate}};
+  return gauss_newton(problem, source.size(), options);
+}
+
+RegistrationResult align_gicp(const PreparedCloud& source, const PreparedCloud& target,
+                              const RegistrationOptions& options) {
+  const double gate = options.max_correspondence_distance_m;
+  GicpProblem problem{{source, target, gate * gate}};
+  return gauss_newton(problem, source.size(), options);
+}
+
+}  // namespace legofn::registration::detail

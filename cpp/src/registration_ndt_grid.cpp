@@ -1,0 +1,79 @@
+#include <Eigen/Eigenvalues>
+#include <cmath>
+
+#include "legofn/registration/ndt_grid.hpp"
+
+namespace legofn::registration {
+
+namespace {
+
+struct Moments {
+  Vec3 sum = Vec3::Zero();
+  Mat3 outer = Mat3::Zero();
+  int count = 0;
+};
+
+Eigen::Vector3i voxel_of(const Vec3& p, double inv_resolution) {
+  return (p * inv_resolution).array().floor().cast<int>();
+}
+
+}  // namespace
+
+std::int64_t NdtGrid::key(const Eigen::Vector3i& v) const {
+  // 21 bits per axis: +-1e6 cells, far beyond any LiDAR map at metre resolution.
+  constexpr std::int64_t kOffset = 1 << 20, kMask = (1 << 21) - 1;
+  return (((v.x() + kOffset) & kMask) << 42) | (((v.y() + kOffset) & kMask) << 21) |
+         ((v.z() + kOffset) & kMask);
+}
+
+NdtGrid::NdtGrid(const PointCloud& points, double resolution_m, int min_points)
+    : resolution_m_(resolution_m) {
+  const double inv = 1.0 / resolution_m;
+  std::unordered_map<std::int64_t, std::size_t> slot;
+  std::vector<Moments> moments;
+  std::vector<std::int64_t> keys;
+  for (const Vec3& p : points) {
+    const std::int64_t k = key(voxel_of(p, inv));
+    auto [it, inserted] = slot.try_emplace(k, moments.size());
+    if (inserted) {
+      moments.emplace_back();
+      keys.push_back(k);
+    }
+    Moments& m = moments[it->second];
+    m.sum += p;
+    m.outer.noalias() += p * p.transpose();
+    ++m.count;
+  }
+  for (std::size_t c = 0; c < moments.size(); ++c) {
+    const Moments& m = moments[c];
+    if (m.count < min_points) continue;
+    const double n = m.count;
+    const Vec3 mean = m.sum / n;                                           // eq. 6
+    const Mat3 cov = (m.outer - n * mean * mean.transpose()) / (n - 1.0);  // eq. 7
+    Eigen::SelfAdjointEigenSolver<Mat3> eig;
+    eig.computeDirect(cov);
+    Vec3 values = eig.eigenvalues();
+    if (!(values(2) > 1e-12)) continue;
+    // A flat cell's covariance is (nearly) singular: lift small eigenvalues to 1% of the largest
+    // (Magnusson 2009, section 6.2) so the inverse stays bounded.
+    values = values.cwiseMax(0.01 * values(2));
+    const Mat3& U = eig.eigenvectors();
+    index_.emplace(keys[c], cells_.size());
+    cells_.push_back({mean, U * values.cwiseInverse().asDiagonal() * U.transpose()});
+  }
+}
+
+int NdtGrid::lookup(const Vec3& p, bool neighbors, const Cell** out) const {
+  constexpr int kOffsets[7][3] = {{0, 0, 0},  {1, 0, 0}, {-1, 0, 0}, {0, 1, 0},
+                                  {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  const Eigen::Vector3i v = voxel_of(p, 1.0 / resolution_m_);
+  int found = 0;
+  for (int o = 0; o < (neighbors ? 7 : 1); ++o) {
+    const auto it =
+        index_.find(key(v + Eigen::Vector3i(kOffsets[o][0], kOffsets[o][1], kOffsets[o][2])));
+    if (it != index_.end()) out[found++] = &cells_[it->second];
+  }
+  return found;
+}
+
+}  // namespace legofn::registration
