@@ -78,6 +78,23 @@ def test_porous_crown_returns_from_inside_and_lets_beams_through():
     assert np.mean(porous.label[inside] != CANOPY) > 0.05  # some beams pass through
 
 
+def test_cpp_and_numpy_ray_casters_agree_on_a_scene():
+    seq = simulate("demo", seed=0, frames=1, stride=150, realism="off")
+    sc = seq.scene
+    rays = raycast.SensorRays.from_preset(load_preset("rs16"))
+    rot, pos = seq.trajectory.pose(seq.times[0] + rays.column_time_s)
+    prims = [sc.cylinders, sc.boxes, sc.crowns]
+    hits = [
+        raycast.cast(prims, sc.ground, rays, pos, rot, np.random.default_rng(0), False, backend=b)
+        for b in ("cpp", "numpy")
+    ]
+    fin = [np.isfinite(h.range_m) for h in hits]
+    assert np.mean(fin[0] == fin[1]) > 0.999 and fin[0].sum() > 10000
+    both = fin[0] & fin[1]
+    assert np.quantile(np.abs(hits[0].range_m[both] - hits[1].range_m[both]), 0.999) < 1e-6
+    assert np.mean(hits[0].label[both] == hits[1].label[both]) > 0.999
+
+
 def dataclass_copy(p: Prims, density: float) -> Prims:
     return Prims(
         p.kind, p.center, p.size, p.yaw_rad, p.label, p.reflectivity, np.full(len(p), density)
