@@ -112,12 +112,12 @@ def _surface_distance(seq, pts_world: np.ndarray, label: int) -> np.ndarray:
             rel = pts_world - p.center[i]
             if p.kind == CYLINDER:
                 d = np.abs(np.hypot(rel[:, 0], rel[:, 1]) - p.size[i, 0])
-                d[(rel[:, 2] < -1e-6) | (rel[:, 2] > p.size[i, 2] + 1e-6)] = np.inf
+                d[(rel[:, 2] < -1e-4) | (rel[:, 2] > p.size[i, 2] + 1e-4)] = np.inf
             else:
                 loc = rel @ rot_z(p.yaw_rad[i])  # rows: R^T rel
                 if p.kind == BOX:
                     gap = np.abs(loc) - p.size[i]
-                    d = np.where(np.all(gap <= 1e-6, 1), np.abs(gap).min(1), np.inf)
+                    d = np.where(np.all(gap <= 1e-4, 1), np.abs(gap).min(1), np.inf)
                 else:
                     d = np.abs(np.linalg.norm(loc / p.size[i], axis=1) - 1) * p.size[i].min()
             best = np.minimum(best, d)

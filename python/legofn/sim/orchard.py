@@ -90,12 +90,12 @@ def tree_prims(
     xy: np.ndarray,
     ground_h: np.ndarray,
     row_yaw: np.ndarray,
-    blobs: int = 3,
+    blobs: int = 4,
 ):
     """Trunks (cylinders) and crowns (clusters of porous ellipsoids) of trees at xy."""
     n = len(xy)
     trunk_r = rng.uniform(0.05, 0.11, n)
-    crown_base = rng.uniform(0.6, 0.9, n)
+    crown_base = rng.uniform(0.4, 0.7, n)
     trunks = Prims.make(
         CYLINDER,
         np.column_stack([xy, ground_h - 0.2]),
@@ -105,17 +105,17 @@ def tree_prims(
         rng.uniform(0.25, 0.4, n),
     )
     k = n * blobs
-    centre = np.repeat(np.column_stack([xy, ground_h + crown_base + 1.1]), blobs, 0)
+    centre = np.repeat(np.column_stack([xy, ground_h + crown_base + 0.9]), blobs, 0)
     yaw = np.repeat(row_yaw, blobs) + rng.normal(0, 0.2, k)
-    along = rng.uniform(-0.5, 0.5, k)
+    along = rng.uniform(-0.7, 0.7, k)
     centre[:, 0] += along * np.cos(yaw) + rng.normal(0, 0.15, k)
     centre[:, 1] += along * np.sin(yaw) + rng.normal(0, 0.15, k)
-    centre[:, 2] += rng.uniform(-0.4, 0.6, k)
+    centre[:, 2] += rng.uniform(-0.3, 1.1, k)
     size = np.column_stack(
-        [rng.uniform(0.7, 1.1, k), rng.uniform(0.45, 0.75, k), rng.uniform(0.6, 0.9, k)]
+        [rng.uniform(0.8, 1.2, k), rng.uniform(0.5, 0.8, k), rng.uniform(0.7, 1.0, k)]
     )
     crowns = Prims.make(
-        ELLIPSOID, centre, size, yaw, CANOPY, rng.uniform(0.35, 0.55, k), rng.uniform(1.5, 3.5, k)
+        ELLIPSOID, centre, size, yaw, CANOPY, rng.uniform(0.35, 0.55, k), rng.uniform(2.0, 4.0, k)
     )
     return trunks, crowns
 
