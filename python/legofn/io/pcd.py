@@ -18,6 +18,18 @@ from legofn.io.fields import Fields, as_fields
 # (TYPE, SIZE) -> numpy type code: F float, I signed, U unsigned integer.
 _TYPES = {(k.upper(), n): f"{k}{n}" for k in "fiu" for n in (1, 2, 4, 8) if k != "f" or n >= 4}
 _MAX_HEADER_LINES = 64
+_KEYWORDS = (
+    "VERSION",
+    "FIELDS",
+    "SIZE",
+    "TYPE",
+    "COUNT",
+    "WIDTH",
+    "HEIGHT",
+    "VIEWPOINT",
+    "POINTS",
+    "DATA",
+)
 _DATA_KINDS = ("ascii", "binary", "binary_compressed")
 
 
@@ -59,6 +71,12 @@ def _parse_header(f, path) -> PcdHeader:
         if not line or line.startswith("#"):
             continue
         key, *values = line.split()
+        if key.upper() not in _KEYWORDS:
+            if not entries:
+                raise InputError(path, "not a PCD file (no PCD header)")
+            if not line.isprintable():  # reached the binary point data
+                raise InputError(path, "broken PCD header: no DATA line")
+            raise InputError(path, f"broken PCD header: unknown line '{line[:40]}'")
         entries[key.upper()] = values
         if key.upper() == "DATA":
             break

@@ -19,6 +19,7 @@ BIN_FORMATS = ("kitti", "nclt")
 _NCLT_DTYPE = np.dtype([("x", "<u2"), ("y", "<u2"), ("z", "<u2"), ("i", "u1"), ("l", "u1")])
 _NCLT_SCALE_M, _NCLT_OFFSET_M = 0.005, -100.0
 _PLAUSIBLE_RANGE_M = 1000.0
+_NCLT_LASERS = 32  # HDL-32E
 
 
 def read_points(path: str | os.PathLike, format: str | None = None) -> Fields:
@@ -90,9 +91,10 @@ def _plausible_kitti(raw: bytes) -> bool:
 
 
 def _plausible_nclt(raw: bytes) -> bool:
-    # Laser ids of a 32-beam sensor: float data would put exponent bytes (mostly >= 0x3c) there.
+    # Laser ids of a 32-beam sensor: float32 data puts exponent bytes there (0x3f and up for
+    # values beyond 0.5 in size).
     lasers = np.frombuffer(raw, dtype=_NCLT_DTYPE)["l"]
-    return len(lasers) > 0 and bool(np.all(lasers < 64))
+    return len(lasers) > 0 and bool(np.all(lasers < _NCLT_LASERS))
 
 
 def _read_npy(path: Path) -> Fields:
