@@ -89,9 +89,11 @@ def test_bag_without_the_topic(tmp_path, capsys):
         writer.write(conn, 1, ts.serialize_cdr(String("hi"), "std_msgs/msg/String"))
     _assert_one_line_error(capsys, [bag], bag, "no sensor_msgs/PointCloud2 topic")
     _assert_one_line_error(
-        capsys, [bag, "--topic", "/points"], bag, "no PointCloud2 topic '/points' (PointCloud2 "
-        "topics: none)"
-    )  # fmt: skip
+        capsys,
+        [bag, "--topic", "/points"],
+        bag,
+        "no PointCloud2 topic '/points' (PointCloud2 topics: none)",
+    )
     corrupt = tmp_path / "corrupt.bag"
     corrupt.write_bytes(b"#ROSBAG V2.0\n" + bytes(300))
     _assert_one_line_error(capsys, [corrupt], corrupt, "not a readable bag")
@@ -123,13 +125,16 @@ def test_path_that_does_not_exist(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("name", "content", "problem"),
     [
-        ("cloud.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1\n",
-         "truncated PLY"),
+        (
+            "cloud.ply",
+            b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1\n",
+            "truncated PLY",
+        ),
         ("cloud.ply", b"PLY?", "not a PLY file"),
         ("capture.pcap", b"\x00" * 64, "capture"),
         ("scan.xyz", b"1 2 3\n", "unknown kind of recording"),
     ],
-)  # fmt: skip
+)
 def test_other_unreadable_files(tmp_path, capsys, name, content, problem):
     path = tmp_path / name
     path.write_bytes(content)

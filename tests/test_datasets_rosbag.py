@@ -24,17 +24,25 @@ def _cloud(typestore, i: int, n: int = 64, big_endian: bool = False):
         types["std_msgs/msg/Header"],
         types["builtin_interfaces/msg/Time"],
     )
-    layout = [("x", 0, 7), ("y", 4, 7), ("z", 8, 7), ("intensity", 16, 7), ("t", 20, 6),
-              ("ring", 24, 4)]  # fmt: skip
+    layout = [
+        ("x", 0, 7),
+        ("y", 4, 7),
+        ("z", 8, 7),
+        ("intensity", 16, 7),
+        ("t", 20, 6),
+        ("ring", 24, 4),
+    ]
     point_step, width, height = 32, n // 2, 2
     row_step = point_step * width + 8
     order = ">" if big_endian else "<"
-    dtype = np.dtype({
-        "names": [f for f, _, _ in layout],
-        "formats": [order + c for c in ("f4", "f4", "f4", "f4", "u4", "u2")],
-        "offsets": [o for _, o, _ in layout],
-        "itemsize": point_step,
-    })  # fmt: skip
+    dtype = np.dtype(
+        {
+            "names": [f for f, _, _ in layout],
+            "formats": [order + c for c in ("f4", "f4", "f4", "f4", "u4", "u2")],
+            "offsets": [o for _, o, _ in layout],
+            "itemsize": point_step,
+        }
+    )
     pts = np.zeros(n, dtype=dtype)
     pts["x"] = np.arange(n) + 100 * i
     pts["y"] = -np.arange(n)
@@ -123,6 +131,7 @@ def _write_mcap(tmp_path, frames=3):
 def _check(ds, loader: str, frames: int = 3):
     assert ds.loader == loader
     assert len(ds) == frames
+    assert ds.duration_s == pytest.approx(0.1 * (frames - 1), abs=1e-3)  # from the bag index
     np.testing.assert_allclose(ds.timestamps, STAMP0_S + 0.1 * np.arange(frames), atol=1e-6)
     seen = list(ds)
     assert [f.index for f in seen] == list(range(frames))

@@ -21,9 +21,12 @@ def _frame(angles_deg, seed=0, ring=True, nan=0, columns=400, noise_deg=0.03) ->
     azimuth = rng.uniform(-np.pi, np.pi, elevation.size)
     r = rng.uniform(3, 60, elevation.size)
     points = np.column_stack(
-        [r * np.cos(elevation) * np.cos(azimuth), r * np.cos(elevation) * np.sin(azimuth),
-         r * np.sin(elevation)]
-    )  # fmt: skip
+        [
+            r * np.cos(elevation) * np.cos(azimuth),
+            r * np.cos(elevation) * np.sin(azimuth),
+            r * np.sin(elevation),
+        ]
+    )
     rings = np.repeat(np.arange(len(angles_deg)), columns).astype(np.int32)
     return Frame(points, None, rings if ring else None, None, 0.0, 0, "synthetic", num_invalid=nan)
 

@@ -90,8 +90,12 @@ def test_orchard_vlp16_pcap_decodes_20_frames_of_16_rings_matching_the_csv_expor
     assert 20_000 < len(frame) < 20_500 and 0.09 < frame.time.max() < 0.11
     assert ds.timestamps[0] == pytest.approx(1533110590.36, abs=0.01)  # device time
     # VeloView's export of the same frame (x right, y forward): every point within 2 cm.
-    csv = np.loadtxt(folder / "velodyne_data_20frames_sample (Frame 0010).csv", delimiter=",",
-                     skiprows=1, usecols=(3, 4, 5, 6, 12))  # fmt: skip
+    csv = np.loadtxt(
+        folder / "velodyne_data_20frames_sample (Frame 0010).csv",
+        delimiter=",",
+        skiprows=1,
+        usecols=(3, 4, 5, 6, 12),
+    )
     xyz = np.column_stack([csv[:, 1], -csv[:, 0], csv[:, 2]])
     distance, nearest = cKDTree(frame.points).query(xyz)
     assert abs(len(csv) - len(frame)) <= 2 and distance.max() < 0.02

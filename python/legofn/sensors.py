@@ -134,8 +134,10 @@ def detect_sensor(frames) -> tuple[str, str]:
     elevations = np.concatenate([_elevations_deg(f.points) for f in frames])
     if len(elevations) < 100:
         return "generic", "too few points beyond 2 m to tell the sensor"
-    scored = sorted(((_log_likelihood(p.vertical_angles_deg, elevations), p) for p in presets),
-                    key=lambda s: -s[0][0])  # fmt: skip
+    scored = sorted(
+        ((_log_likelihood(p.vertical_angles_deg, elevations), p) for p in presets),
+        key=lambda s: -s[0][0],
+    )
     (_, sigma), best = scored[0]
     twins = [
         p.name for _, p in scored if np.array_equal(p.vertical_angles_deg, best.vertical_angles_deg)

@@ -43,16 +43,25 @@ def main(args: argparse.Namespace) -> int:
     fields = info["fields"]
     rows = [
         ("loader", f"{info['loader']} ({loader})" if loader else info["loader"]),
-        ("frames", f"{info['frames']} over {info['duration_s']:.1f} s"
-         + (f" (times from {info['timestamps']})" if "timestamps" in info else "")),
-        ("points/scan", f"min {pts['min']}, median {pts['median']}, max {pts['max']} "
-         f"(frames {', '.join(map(str, info['sampled_frames']))})"),
-        ("fields", f"ring {yes[fields['ring']]}, per-point time {yes[fields['time']]}, "
-         f"intensity {yes[fields['intensity']]}"),
+        (
+            "frames",
+            f"{info['frames']} over {info['duration_s']:.1f} s"
+            + (f" (times from {info['timestamps']})" if "timestamps" in info else ""),
+        ),
+        (
+            "points/scan",
+            f"min {pts['min']}, median {pts['median']}, max {pts['max']} "
+            f"(frames {', '.join(map(str, info['sampled_frames']))})",
+        ),
+        (
+            "fields",
+            f"ring {yes[fields['ring']]}, per-point time {yes[fields['time']]}, "
+            f"intensity {yes[fields['intensity']]}",
+        ),
         ("NaN/inf", f"{info['invalid_points']} points dropped in the sampled frames"),
         ("ground truth", info["ground_truth"] or "none"),
         ("sensor", f"{info['sensor']}: {info['sensor_reason']}"),
-    ]  # fmt: skip
+    ]
     for key in ("topic", "metadata", "calibration", "scan_folder"):
         if key in info and info[key] != info["path"]:
             rows.insert(1, (key.replace("_", " "), str(info[key])))

@@ -49,6 +49,11 @@ class Dataset(abc.ABC):
     def timestamps(self) -> np.ndarray:
         """(M,) seconds, one per frame."""
 
+    @property
+    def duration_s(self) -> float:
+        stamps = self.timestamps
+        return float(stamps[-1] - stamps[0]) if len(stamps) else 0.0
+
     def __getitem__(self, index: int) -> Frame:
         n = len(self)
         if not -n <= index < n:
@@ -76,15 +81,13 @@ class Dataset(abc.ABC):
     def describe(self, frames: list[Frame] | None = None) -> dict:
         """What `legofn info` prints: metadata plus statistics over sampled `frames`."""
         frames = self.sample_frames() if frames is None else frames
-        n = len(self)
-        stamps = self.timestamps
         counts = [len(f) for f in frames] or [0]
         info = {
             "path": str(self.path),
             "loader": self.loader,
             "name": self.name,
-            "frames": n,
-            "duration_s": float(stamps[-1] - stamps[0]) if n else 0.0,
+            "frames": len(self),
+            "duration_s": self.duration_s,
             "ground_truth": self.gt_source,
             "sampled_frames": [f.index for f in frames],
             "points_per_scan": {

@@ -22,6 +22,7 @@ SUFFIX_FORMATS = {
     ".npy": "npy",
     ".feather": "feather",
 }
+FORMAT_SUFFIXES = {"nclt": ".bin"} | {f: s for s, f in SUFFIX_FORMATS.items()}
 SCAN_SUBFOLDERS = ("velodyne", "velodyne_points", "velodyne_sync", "lidar", "scans", "pcd")
 
 
@@ -121,27 +122,31 @@ class ScanFolder(Dataset):
 
 def open_scan_folder(path: Path, format: str | None, gt: Path | None) -> ScanFolder:
     if path.is_file():
-        format = format or _bin_layout(path) if path.suffix.lower() == ".bin" else format
-        return _make(path, [path], format or SUFFIX_FORMATS.get(path.suffix.lower(), "?"), gt)
-    found = find_scan_folder(path)
-    if found is None:
-        raise InputError(path, "folder holds no scans (.bin, .pcd, .ply, .npy, .feather), "
-                         "bags or captures")  # fmt: skip
-    folder, by_suffix = found
-    wanted = {"nclt": ".bin"}.get(format, next(
-        (s for s, f in SUFFIX_FORMATS.items() if f == format), None))  # fmt: skip
-    if wanted is None:
-        if len(by_suffix) > 1:
-            kinds = " and ".join(sorted(by_suffix))
-            raise InputError(folder, f"holds {kinds} scans: choose one with --format "
-                             + "|".join(SUFFIX_FORMATS[s] for s in sorted(by_suffix)))  # fmt: skip
-        wanted = next(iter(by_suffix))
-    files = by_suffix.get(wanted)
-    if not files:
-        raise InputError(folder, f"holds no {wanted} scans")
+        files, suffix = [path], path.suffix.lower()
+    else:
+        found = find_scan_folder(path)
+        if found is None:
+            raise InputError(
+                path, "folder holds no scans (.bin, .pcd, .ply, .npy, .feather), bags or captures"
+            )
+        folder, by_suffix = found
+        suffix = FORMAT_SUFFIXES[format] if format else _only_kind(folder, by_suffix)
+        files = by_suffix.get(suffix)
+        if not files:
+            raise InputError(folder, f"holds no {suffix} scans")
     if format is None:
-        format = _bin_layout(files[0]) if wanted == ".bin" else SUFFIX_FORMATS[wanted]
+        format = _bin_layout(files[0]) if suffix == ".bin" else SUFFIX_FORMATS[suffix]
     return _make(path, files, format, gt)
+
+
+def _only_kind(folder: Path, by_suffix: dict[str, list[Path]]) -> str:
+    if len(by_suffix) > 1:
+        kinds = sorted(by_suffix)
+        choices = "|".join(SUFFIX_FORMATS[s] for s in kinds)
+        raise InputError(
+            folder, f"holds {' and '.join(kinds)} scans: choose with --format {choices}"
+        )
+    return next(iter(by_suffix))
 
 
 def _bin_layout(path: Path) -> str:

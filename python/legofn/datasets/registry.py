@@ -93,5 +93,8 @@ def open_dataset(
     for loader in LOADERS:
         if loader.probe(path):
             return loader.open(path, None, topic, gt_path)
-    raise InputError(path, f"unknown kind of recording '{path.suffix}' (a folder of scans, "
-                     ".bin/.pcd/.ply/.npy scan, .bag/.db3/.mcap bag or .pcap capture)")  # fmt: skip
+    raise InputError(
+        path,
+        f"unknown kind of recording '{path.suffix}' (a folder of scans, "
+        ".bin/.pcd/.ply/.npy scan, .bag/.db3/.mcap bag or .pcap capture)",
+    )

@@ -52,18 +52,9 @@ class RosBag(Dataset):
         with self._reader() as reader:
             self.loader = "rosbag2" if reader.is2 else "rosbag1"
             clouds = sorted({c.topic for c in reader.connections if c.msgtype in POINTCLOUD2})
-            if topic is None:
-                if len(clouds) != 1:
-                    raise InputError(path, "no sensor_msgs/PointCloud2 topic" if not clouds else
-                                     f"several PointCloud2 topics ({', '.join(clouds)}): "
-                                     "choose one with --topic")  # fmt: skip
-                topic = clouds[0]
-            elif topic not in clouds:
-                others = ", ".join(clouds) or "none"
-                raise InputError(path, f"no PointCloud2 topic '{topic}' (PointCloud2 topics: "
-                                 f"{others})")  # fmt: skip
-            self.topic = topic
-            self._count = sum(c.msgcount for c in reader.connections if c.topic == topic)
+            self.topic = _pick_topic(path, clouds, topic)
+            self._duration_s = (reader.end_time - reader.start_time) * 1e-9
+            self._count = sum(c.msgcount for c in reader.connections if c.topic == self.topic)
         self._timestamps: np.ndarray | None = None
         if gt is not None:
             self.gt_poses = sidecars.ground_truth(gt, None, self.timestamps)
@@ -103,6 +94,10 @@ class RosBag(Dataset):
         return self._count
 
     @property
+    def duration_s(self) -> float:
+        return self._duration_s  # from the bag's index: no pass over the messages
+
+    @property
     def timestamps(self) -> np.ndarray:
         if self._timestamps is None:  # one pass over the topic, only when asked
             self._timestamps = np.array([self._stamp_s(t, m) for t, m in self._messages()])
@@ -132,6 +127,21 @@ class RosBag(Dataset):
 
     def _describe(self) -> dict:
         return {"topic": self.topic}
+
+
+def _pick_topic(path: Path, clouds: list[str], topic: str | None) -> str:
+    if topic is None:
+        if not clouds:
+            raise InputError(path, "no sensor_msgs/PointCloud2 topic")
+        if len(clouds) > 1:
+            raise InputError(
+                path, f"several PointCloud2 topics ({', '.join(clouds)}): choose one with --topic"
+            )
+        return clouds[0]
+    if topic not in clouds:
+        others = ", ".join(clouds) or "none"
+        raise InputError(path, f"no PointCloud2 topic '{topic}' (PointCloud2 topics: {others})")
+    return topic
 
 
 def open_bag(path: Path, topic: str | None, gt: Path | None) -> RosBag:

@@ -87,8 +87,9 @@ def timestamps_for(files: Sequence[Path], folders: Sequence[Path]) -> tuple[np.n
     """Per-scan times [s] and where they came from."""
     times_file = find_times_file(folders)
     if times_file is not None:
-        values = per_frame(read_times(times_file), stem_numbers(files), len(files), times_file,
-                           "times")  # fmt: skip
+        values = per_frame(
+            read_times(times_file), stem_numbers(files), len(files), times_file, "times"
+        )
         return values, times_file.name
     stamps = stem_timestamps(files)
     if stamps is not None:
@@ -137,8 +138,11 @@ def ground_truth(
         gap = np.abs(stamps[nearest] - timestamps)
         if len(stamps) < 2 or gap.max() > _GT_MATCH_TOLERANCE_S:
             worst = int(np.argmax(gap)) if len(stamps) >= 2 else 0
-            raise InputError(gt_path, f"no pose within {_GT_MATCH_TOLERANCE_S * 1e3:.0f} ms of "
-                             f"scan {worst} (t = {timestamps[worst]:.3f} s)")  # fmt: skip
+            raise InputError(
+                gt_path,
+                f"no pose within {_GT_MATCH_TOLERANCE_S * 1e3:.0f} ms of "
+                f"scan {worst} (t = {timestamps[worst]:.3f} s)",
+            )
         poses = trajectory.poses[order][nearest]
     if T_cam_lidar is not None:
         poses = np.linalg.inv(T_cam_lidar) @ poses @ T_cam_lidar
