@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import struct
+
 import numpy as np
 import pytest
 from legofn.errors import InputError
@@ -153,3 +155,21 @@ def test_read_points_kitti_and_nclt_bin_and_npy(tmp_path):
     structured = np.zeros(5, dtype=[("x", "f4"), ("y", "f4"), ("z", "f4"), ("ring", "u2")])
     np.save(tmp_path / "r.npy", structured)
     assert list(read_points(tmp_path / "r.npy")) == ["x", "y", "z", "ring"]
+
+
+@pytest.mark.parametrize("padding_stored", [True, False])
+def test_pcd_binary_compressed_with_padding_fields(tmp_path, padding_stored):
+    x = np.arange(6, dtype="<f4")
+    rgb = np.arange(6, dtype="<u4") * 7
+    soa = x.tobytes() + (np.zeros(6, "<f4").tobytes() if padding_stored else b"") + rgb.tobytes()
+    packed = lzf.compress(soa)
+    header = (
+        "VERSION 0.7\nFIELDS x _ rgb\nSIZE 4 4 4\nTYPE F F U\nCOUNT 1 1 1\nWIDTH 6\nHEIGHT 1\n"
+        "POINTS 6\nDATA binary_compressed\n"
+    )
+    path = tmp_path / "padded.pcd"
+    path.write_bytes(header.encode() + struct.pack("<II", len(packed), len(soa)) + packed)
+    fields = read_pcd(path)
+    assert list(fields) == ["x", "rgb"]
+    np.testing.assert_array_equal(fields["x"], x)
+    np.testing.assert_array_equal(fields["rgb"], rgb)

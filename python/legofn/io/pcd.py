@@ -170,7 +170,17 @@ def _parse_compressed(body: bytes, header: PcdHeader, dtype: np.dtype, path) -> 
     if len(body) < 8:
         raise InputError(path, "truncated PCD: no binary_compressed size words")
     packed, unpacked = struct.unpack("<II", body[:8])
-    if unpacked != header.points * dtype.itemsize or len(body) < 8 + packed:
+
+    # binary_compressed stores the fields one after the other (structure of arrays); writers
+    # differ on whether padding fields ('_') are stored, so both sizes are accepted.
+    def soa_bytes(names: list[str]) -> int:
+        return header.points * sum(dtype.fields[n][0].itemsize for n in names)
+
+    stored = list(dtype.names)
+    if unpacked != soa_bytes(stored):
+        stored = [n for n in stored if not n.startswith("_pad")]
+    expected = soa_bytes(stored)
+    if unpacked != expected or len(body) < 8 + packed:
         raise InputError(
             path,
             f"corrupt binary_compressed PCD: sizes {packed}/{unpacked} do not "
@@ -180,17 +190,13 @@ def _parse_compressed(body: bytes, header: PcdHeader, dtype: np.dtype, path) -> 
         raw = lzf.decompress(body[8 : 8 + packed], unpacked) if unpacked else b""
     except ValueError as e:
         raise InputError(path, f"corrupt binary_compressed PCD: {e}") from None
-    # binary_compressed stores the fields one after the other (structure of arrays).
-    records = np.empty(header.points, dtype=dtype)
+    records = np.zeros(header.points, dtype=dtype)
     offset = 0
-    for name in dtype.names:
+    for name in stored:
         field = records[name]
-        nbytes = field.size * field.dtype.itemsize
-        values = np.frombuffer(
-            raw, dtype=dtype.fields[name][0].base, count=field.size, offset=offset
-        )
+        values = np.frombuffer(raw, dtype=field.dtype, count=field.size, offset=offset)
         records[name] = values.reshape(field.shape)
-        offset += nbytes
+        offset += field.nbytes
     return records
 
 
