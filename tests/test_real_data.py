@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from legofn.datasets import open_dataset
+from legofn.errors import InputError
 from legofn.io import read_ply
 from scipy.spatial import cKDTree
 
@@ -101,6 +102,7 @@ def test_orchard_vlp16_pcap_decodes_20_frames_of_16_rings_matching_the_csv_expor
     assert abs(len(csv) - len(frame)) <= 2 and distance.max() < 0.02
     np.testing.assert_array_equal(frame.ring[nearest], np.round((csv[:, 4] + 15) / 2))
     assert np.mean(frame.intensity[nearest] == csv[:, 3]) > 0.99
+    assert open_dataset(folder).path.name == ds.path.name  # the folder's only capture
 
 
 @pytest.mark.parametrize(
@@ -119,3 +121,8 @@ def test_ouster_pcaps_with_their_metadata(pcap, metadata, frames, rings, valid):
     frame = ds[0]
     assert len(frame) == pytest.approx(valid, rel=0.01)
     assert frame.ring.max() == rings - 1 and frame.time.max() < 0.1
+
+
+def test_a_folder_of_several_captures_asks_for_one():
+    with pytest.raises(InputError, match="holds 4 recordings .*: name one of them"):
+        open_dataset(DATA / "ouster-sdk-samples")

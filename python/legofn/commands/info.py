@@ -46,7 +46,7 @@ def main(args: argparse.Namespace) -> int:
         (
             "frames",
             f"{info['frames']} over {info['duration_s']:.1f} s"
-            + (f" (times from {info['timestamps']})" if "timestamps" in info else ""),
+            + (f" (times: {info['timestamps']})" if "timestamps" in info else ""),
         ),
         (
             "points/scan",

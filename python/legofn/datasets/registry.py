@@ -68,6 +68,19 @@ LOADERS = [
 FORMATS = [loader.name for loader in LOADERS]
 
 
+def _recording_in_folder(path: Path) -> Path:
+    """A folder holding no scans but one bag or capture stands for that file."""
+    from legofn.datasets.folder import find_scan_folder
+
+    if not path.is_dir() or _is_bag(path) or find_scan_folder(path) is not None:
+        return path
+    recordings = sorted(p for p in path.iterdir() if p.is_file() and (_is_bag(p) or _is_pcap(p)))
+    if len(recordings) > 1:
+        names = ", ".join(p.name for p in recordings)
+        raise InputError(path, f"holds {len(recordings)} recordings ({names}): name one of them")
+    return recordings[0] if recordings else path
+
+
 def open_dataset(
     path: str | os.PathLike,
     format: str | None = None,
@@ -85,6 +98,7 @@ def open_dataset(
     gt_path = None if gt is None else Path(gt)
     if gt_path is not None and not gt_path.is_file():
         raise InputError(gt_path, "no such ground-truth file")
+    path = _recording_in_folder(path)
     if format is not None:
         loader = next((lo for lo in LOADERS if lo.name == format), None)
         if loader is None:

@@ -94,7 +94,7 @@ def timestamps_for(files: Sequence[Path], folders: Sequence[Path]) -> tuple[np.n
     stamps = stem_timestamps(files)
     if stamps is not None:
         return stamps, "file names"
-    return np.arange(len(files)) * DEFAULT_SCAN_PERIOD_S, "assumed 10 Hz (no times.txt)"
+    return np.arange(len(files)) * DEFAULT_SCAN_PERIOD_S, "none, 10 Hz assumed"
 
 
 def read_kitti_calib_tr(path: Path) -> np.ndarray:
