@@ -66,6 +66,9 @@ def test_simulator_folder_poses_are_used_as_given(tmp_path):
     ds = open_dataset(root)
     np.testing.assert_allclose(ds.gt_poses, poses, atol=1e-8)
     assert [f.index for f in ds] == [0, 1, 2, 3]
+    direct = open_dataset(root / "velodyne")  # sidecars are found one folder up
+    np.testing.assert_allclose(direct.gt_poses, poses, atol=1e-8)
+    np.testing.assert_allclose(direct.timestamps, ds.timestamps)
 
 
 def test_a_few_scans_of_a_long_sequence_index_times_and_gt_by_file_number(tmp_path):

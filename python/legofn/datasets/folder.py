@@ -74,7 +74,9 @@ class ScanFolder(Dataset):
         self.loader = format
         self.files = files
         scan_dir = files[0].parent
-        self.sidecar_folders = [scan_dir] + ([scan_dir.parent] if scan_dir != path else [])
+        # KITTI keeps times.txt and calib.txt beside velodyne/, whichever of the two was given.
+        in_subfolder = scan_dir != path or scan_dir.name.lower() in SCAN_SUBFOLDERS
+        self.sidecar_folders = [scan_dir] + ([scan_dir.parent] if in_subfolder else [])
         if path.is_file():
             self.name = path.stem
         self._timestamps, self.timestamps_source = sidecars.timestamps_for(
