@@ -180,3 +180,6 @@ def test_bag_ground_truth_is_matched_by_time(tmp_path):
     ds = open_dataset(bag, gt=gt)
     np.testing.assert_allclose(ds.gt_poses[:, 0, 3], [0, 1, 2])  # relative to the first scan
     np.testing.assert_allclose(ds.gt_poses[:, 1, 3], 0)
+    gt.write_text("\n".join(f"{STAMP0_S + 5 + 0.1 * i:.6f} 0 0 0 0 0 0 1" for i in range(3)) + "\n")
+    with pytest.raises(InputError, match="no pose within 20 ms of scan 0"):
+        open_dataset(bag, gt=gt)

@@ -59,10 +59,17 @@ def find_times_file(folders: Sequence[Path]) -> Path | None:
     return None
 
 
+def _lines(path: Path) -> list[str]:
+    try:
+        return path.read_text(errors="replace").splitlines()
+    except OSError as e:
+        raise InputError(path, f"cannot read: {e.strerror}") from None
+
+
 def read_times(path: Path) -> np.ndarray:
     """One time [s] per line (the first column)."""
     values = []
-    for number, line in enumerate(path.read_text(errors="replace").splitlines(), start=1):
+    for number, line in enumerate(_lines(path), start=1):
         line = line.strip()
         if not line or line.startswith("#"):
             continue
@@ -99,7 +106,7 @@ def timestamps_for(files: Sequence[Path], folders: Sequence[Path]) -> tuple[np.n
 
 def read_kitti_calib_tr(path: Path) -> np.ndarray:
     """T_cam0_velo (`Tr:` or `Tr_velo_to_cam:`) of a KITTI calib.txt as 4x4."""
-    for number, line in enumerate(path.read_text(errors="replace").splitlines(), start=1):
+    for number, line in enumerate(_lines(path), start=1):
         key, _, rest = line.partition(":")
         if key.strip() in ("Tr", "Tr_velo_to_cam"):
             try:
@@ -133,11 +140,13 @@ def ground_truth(
     else:
         order = np.argsort(trajectory.timestamps)
         stamps = trajectory.timestamps[order]
-        nearest = np.clip(np.searchsorted(stamps, timestamps), 1, len(stamps) - 1)
-        nearest -= np.abs(stamps[nearest - 1] - timestamps) < np.abs(stamps[nearest] - timestamps)
+        after = np.searchsorted(stamps, timestamps).clip(0, len(stamps) - 1)
+        before = (after - 1).clip(0)
+        closer = np.abs(stamps[before] - timestamps) <= np.abs(stamps[after] - timestamps)
+        nearest = np.where(closer, before, after)
         gap = np.abs(stamps[nearest] - timestamps)
-        if len(stamps) < 2 or gap.max() > _GT_MATCH_TOLERANCE_S:
-            worst = int(np.argmax(gap)) if len(stamps) >= 2 else 0
+        if gap.max() > _GT_MATCH_TOLERANCE_S:
+            worst = int(np.argmax(gap))
             raise InputError(
                 gt_path,
                 f"no pose within {_GT_MATCH_TOLERANCE_S * 1e3:.0f} ms of "
