@@ -106,12 +106,14 @@ class RosBag(Dataset):
     def frames(self, indices: Iterable[int]) -> Iterator[Frame]:
         wanted = iter(sorted(set(indices)))
         target = next(wanted, None)
+        if target is None:
+            return
         for i, (log_ns, msg) in enumerate(self._messages()):
-            if target is None:
-                return
             if i == target:
                 yield self._to_frame(i, log_ns, msg)
                 target = next(wanted, None)
+                if target is None:
+                    return
 
     def __iter__(self) -> Iterator[Frame]:
         for i, (log_ns, msg) in enumerate(self._messages()):
