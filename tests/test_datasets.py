@@ -59,16 +59,24 @@ def test_kitti_ground_truth_goes_from_camera_to_lidar_frame(tmp_path):
     assert f.source.endswith("000002.bin")
 
 
-def test_simulator_folder_poses_are_used_as_given(tmp_path):
+def test_simulator_folder_poses_are_used_as_given_with_point_times(tmp_path):
     root = _kitti_folder(tmp_path / "sim")
     poses = _poses(4, seed=3)
     write_poses_kitti(root / "poses.txt", poses)
+    (root / "point_times").mkdir()
+    for i in range(4):
+        np.linspace(0, 0.1, 100 + i, dtype="<f4").tofile(root / "point_times" / f"{i:06d}.bin")
+    (root / "labels").mkdir()
     ds = open_dataset(root)
     np.testing.assert_allclose(ds.gt_poses, poses, atol=1e-8)
+    np.testing.assert_allclose(ds[3].time, np.linspace(0, 0.1, 103), atol=1e-7)
     assert [f.index for f in ds] == [0, 1, 2, 3]
     direct = open_dataset(root / "velodyne")  # sidecars are found one folder up
     np.testing.assert_allclose(direct.gt_poses, poses, atol=1e-8)
     np.testing.assert_allclose(direct.timestamps, ds.timestamps)
+    np.linspace(0, 0.1, 7, dtype="<f4").tofile(root / "point_times" / "000001.bin")
+    with pytest.raises(InputError, match="has 7 times for 101 points"):
+        ds[1]
 
 
 def test_a_few_scans_of_a_long_sequence_index_times_and_gt_by_file_number(tmp_path):

@@ -13,7 +13,7 @@ from legofn.datasets import sidecars
 from legofn.datasets.base import Dataset, Frame
 from legofn.datasets.fields import frame_from_fields
 from legofn.errors import InputError
-from legofn.io import read_pcd_header, read_points
+from legofn.io import Fields, read_pcd_header, read_points
 
 SUFFIX_FORMATS = {
     ".bin": "kitti",
@@ -103,11 +103,13 @@ class ScanFolder(Dataset):
     def timestamps(self) -> np.ndarray:
         return self._timestamps
 
-    def _frame(self, index: int) -> Frame:
-        path = self.files[index]
+    def _fields(self, index: int) -> Fields:
         layout = self.loader if self.loader in ("kitti", "nclt") else None
-        fields = read_points(path, layout)
-        return frame_from_fields(fields, index, self._timestamps[index], str(path))
+        return read_points(self.files[index], layout)
+
+    def _frame(self, index: int) -> Frame:
+        fields = self._fields(index)
+        return frame_from_fields(fields, index, self._timestamps[index], str(self.files[index]))
 
     def count_points(self) -> list[int]:
         """Points in every scan, from headers or sizes where the format allows (cheap)."""

@@ -3,7 +3,11 @@ times.txt, and ground truth with calib.txt.
 
 KITTI's ground truth gives the left camera's poses P_i; with `Tr` (T_cam0_velo) from calib.txt
 the LiDAR's are inv(Tr) P_i Tr. Without a calib.txt (e.g. the simulator's folders, whose
-poses.txt is already of the LiDAR) the poses are used as given."""
+poses.txt is already of the LiDAR) the poses are used as given.
+
+Per-point times, which KITTI .bin files cannot hold, are read from a point_times/ folder beside
+velodyne/ when it is there (float32 seconds since the sweep start, one per point, the same
+file names), as the simulator writes them."""
 
 from __future__ import annotations
 
@@ -13,9 +17,23 @@ import numpy as np
 
 from legofn.datasets import sidecars
 from legofn.datasets.folder import ScanFolder
+from legofn.errors import InputError
+from legofn.io import Fields
+
+POINT_TIMES = "point_times"
 
 
 class KittiFolder(ScanFolder):
+    def _fields(self, index: int) -> Fields:
+        fields = super()._fields(index)
+        times = self.files[index].parent.parent / POINT_TIMES / self.files[index].name
+        if self.files[index].parent.name != POINT_TIMES and times.is_file():
+            values = np.fromfile(times, dtype="<f4")
+            if len(values) != len(fields["x"]):
+                raise InputError(times, f"has {len(values)} times for {len(fields['x'])} points")
+            fields["time"] = values
+        return fields
+
     def _find_gt(self) -> Path | None:
         found = super()._find_gt()
         if found is not None:
