@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from legofn.datasets import Frame, open_dataset
-from legofn.sensors import detect_sensor, generic_preset, load_preset, preset_names
+from legofn.errors import InputError
+from legofn.sensors import auto_preset, detect_sensor, generic_preset, load_preset, preset_names
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
 PRESETS = [n for n in preset_names() if n != "generic"]
@@ -60,6 +61,12 @@ def test_unknown_ring_geometry_is_generic_with_the_measured_angle_table():
     np.testing.assert_allclose(generic_preset(frame).vertical_angles_deg, angles, atol=0.02)
     shifted = load_preset("hdl32").vertical_angles_deg + 3.0  # a tilted mount
     assert detect_sensor(_frame(shifted))[0] == "generic"
+    preset, _ = auto_preset([_frame(shifted), _frame(shifted, seed=1)])
+    assert preset.name == "generic" and preset.rows == 32
+    np.testing.assert_allclose(preset.vertical_angles_deg, shifted, atol=0.02)
+    assert auto_preset(_frame(load_preset("os1-64").vertical_angles_deg))[0].name == "os1-64"
+    with pytest.raises(InputError, match="pass --sensor"):
+        auto_preset(Frame(np.zeros((5, 3)), None, None, None, 0.0, 0, "tiny"))
 
 
 @pytest.mark.parametrize(

@@ -190,3 +190,13 @@ def _break_tie(names: list[str], frames) -> tuple[str, str]:
     name = next((n for n in names if n.startswith("rs") == has_nan), names[0])
     note = f"; {', '.join(n for n in names if n != name)} has the same geometry"
     return name, note + (", NaN points suggest RoboSense" if has_nan else "")
+
+
+def auto_preset(frames) -> tuple[SensorPreset, str]:
+    """`--sensor auto`: the detected preset, ready to use (generic gets its measured angles)."""
+    name, reason = detect_sensor(frames)
+    if name == "generic":
+        if not ring_elevations_deg(frames):
+            raise InputError(None, f"cannot tell the sensor ({reason}): pass --sensor NAME")
+        return generic_preset(frames), reason
+    return load_preset(name), reason
