@@ -13,7 +13,7 @@ from legofn.datasets import sidecars
 from legofn.datasets.base import Dataset, Frame
 from legofn.datasets.fields import frame_from_fields
 from legofn.errors import InputError
-from legofn.io import read_pcd_header, read_points
+from legofn.io import Fields, read_pcd_header, read_points
 
 SUFFIX_FORMATS = {
     ".bin": "kitti",
@@ -22,6 +22,7 @@ SUFFIX_FORMATS = {
     ".npy": "npy",
     ".feather": "feather",
 }
+FORMAT_SUFFIXES = {"nclt": ".bin"} | {f: s for s, f in SUFFIX_FORMATS.items()}
 SCAN_SUBFOLDERS = ("velodyne", "velodyne_points", "velodyne_sync", "lidar", "scans", "pcd")
 
 
@@ -73,7 +74,9 @@ class ScanFolder(Dataset):
         self.loader = format
         self.files = files
         scan_dir = files[0].parent
-        self.sidecar_folders = [scan_dir] + ([scan_dir.parent] if scan_dir != path else [])
+        # KITTI keeps times.txt and calib.txt beside velodyne/, whichever of the two was given.
+        in_subfolder = scan_dir != path or scan_dir.name.lower() in SCAN_SUBFOLDERS
+        self.sidecar_folders = [scan_dir] + ([scan_dir.parent] if in_subfolder else [])
         if path.is_file():
             self.name = path.stem
         self._timestamps, self.timestamps_source = sidecars.timestamps_for(
@@ -100,11 +103,13 @@ class ScanFolder(Dataset):
     def timestamps(self) -> np.ndarray:
         return self._timestamps
 
-    def _frame(self, index: int) -> Frame:
-        path = self.files[index]
+    def _fields(self, index: int) -> Fields:
         layout = self.loader if self.loader in ("kitti", "nclt") else None
-        fields = read_points(path, layout)
-        return frame_from_fields(fields, index, self._timestamps[index], str(path))
+        return read_points(self.files[index], layout)
+
+    def _frame(self, index: int) -> Frame:
+        fields = self._fields(index)
+        return frame_from_fields(fields, index, self._timestamps[index], str(self.files[index]))
 
     def count_points(self) -> list[int]:
         """Points in every scan, from headers or sizes where the format allows (cheap)."""
@@ -121,27 +126,31 @@ class ScanFolder(Dataset):
 
 def open_scan_folder(path: Path, format: str | None, gt: Path | None) -> ScanFolder:
     if path.is_file():
-        format = format or _bin_layout(path) if path.suffix.lower() == ".bin" else format
-        return _make(path, [path], format or SUFFIX_FORMATS.get(path.suffix.lower(), "?"), gt)
-    found = find_scan_folder(path)
-    if found is None:
-        raise InputError(path, "folder holds no scans (.bin, .pcd, .ply, .npy, .feather), "
-                         "bags or captures")  # fmt: skip
-    folder, by_suffix = found
-    wanted = {"nclt": ".bin"}.get(format, next(
-        (s for s, f in SUFFIX_FORMATS.items() if f == format), None))  # fmt: skip
-    if wanted is None:
-        if len(by_suffix) > 1:
-            kinds = " and ".join(sorted(by_suffix))
-            raise InputError(folder, f"holds {kinds} scans: choose one with --format "
-                             + "|".join(SUFFIX_FORMATS[s] for s in sorted(by_suffix)))  # fmt: skip
-        wanted = next(iter(by_suffix))
-    files = by_suffix.get(wanted)
-    if not files:
-        raise InputError(folder, f"holds no {wanted} scans")
+        files, suffix = [path], path.suffix.lower()
+    else:
+        found = find_scan_folder(path)
+        if found is None:
+            raise InputError(
+                path, "folder holds no scans (.bin, .pcd, .ply, .npy, .feather), bags or captures"
+            )
+        folder, by_suffix = found
+        suffix = FORMAT_SUFFIXES[format] if format else _only_kind(folder, by_suffix)
+        files = by_suffix.get(suffix)
+        if not files:
+            raise InputError(folder, f"holds no {suffix} scans")
     if format is None:
-        format = _bin_layout(files[0]) if wanted == ".bin" else SUFFIX_FORMATS[wanted]
+        format = _bin_layout(files[0]) if suffix == ".bin" else SUFFIX_FORMATS[suffix]
     return _make(path, files, format, gt)
+
+
+def _only_kind(folder: Path, by_suffix: dict[str, list[Path]]) -> str:
+    if len(by_suffix) > 1:
+        kinds = sorted(by_suffix)
+        choices = "|".join(SUFFIX_FORMATS[s] for s in kinds)
+        raise InputError(
+            folder, f"holds {' and '.join(kinds)} scans: choose with --format {choices}"
+        )
+    return next(iter(by_suffix))
 
 
 def _bin_layout(path: Path) -> str:
