@@ -37,7 +37,9 @@ def evaluate_run_full(
 
 
 def evaluate_run(run_dir: str | Path, gt_path: str | Path, align: str = "se3") -> dict:
-    """JSON-ready evaluation summary of a run folder (what summary.json stores under `ate`...)."""
-    summary = evaluate_run_full(run_dir, gt_path, align).summary
-    summary["gt_path"] = str(gt_path)
-    return summary
+    """JSON-ready evaluation of a run folder: the full summary of evaluate() (ate, rpe, drift,
+    align, scale, poses_matched, path lengths, body_rotation_deg) plus gt_path, with the ATE
+    statistics also at the top level (rmse, mean, median, std as eq. 11, min, max, n) so that
+    both result["ate"]["rmse"] and result["rmse"] work."""
+    s = evaluate_run_full(run_dir, gt_path, align).summary
+    return {**s["ate"], **s, "gt_path": str(gt_path)}
