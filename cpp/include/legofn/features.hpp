@@ -21,6 +21,8 @@ struct ScanFeatures {
   PointCloud ground;                 ///< all ground points
   PointCloud segmented;              ///< ground + kept clusters (the cloud used for loop closure)
   std::vector<int> segmented_label;  ///< per segmented point: 0 ground, >0 cluster id
+  std::vector<int> edge_less_sharp_row;   ///< range-image row (beam) of each edge_less_sharp point
+  std::vector<int> planar_less_flat_row;  ///< range-image row of each planar_less_flat point
   int num_clusters = 0;
   int num_dropped_invalid = 0;  ///< NaN/inf or out of range
 };

@@ -1,0 +1,39 @@
+#pragma once
+
+#include <vector>
+
+#include "legofn/features.hpp"
+#include "legofn/range_image.hpp"
+
+namespace legofn {
+
+/// LeGO-LOAM feature extraction (LOAM's curvature rule on the segmented range image).
+struct FeatureExtractionConfig {
+  int half_window = 5;  ///< curvature from this many neighbours on each side along the row
+  int sectors = 6;      ///< each row is split so features spread around the sensor
+  int max_sharp_per_sector = 2;
+  int max_less_sharp_per_sector = 20;
+  int max_flat_per_sector = 4;
+  /// Curvature c = (sum of the 2k neighbour ranges - 2k r_i)^2 in m^2 (LeGO-LOAM: 0.1 both).
+  double edge_threshold = 0.1;
+  double planar_threshold = 0.1;
+  /// Occlusion: a range jump larger than this between neighbours less than max_column_gap apart
+  /// makes the far side's points unreliable (they can be occluded after moving).
+  double occlusion_jump_m = 0.3;
+  int max_column_gap = 10;
+  /// Parallel beam: a point whose range differs from both neighbours by more than this fraction
+  /// of its range lies on a surface nearly parallel to the beam.
+  double parallel_beam_ratio = 0.02;
+  /// Ground enters the feature rows on every n-th column only (LeGO-LOAM: 5), so the odometry is
+  /// not swamped by ground points; ScanFeatures::ground keeps all of them.
+  int ground_column_stride = 5;
+  double less_flat_voxel_m = 0.2;  ///< per-row downsampling of the less-flat points
+};
+
+/// Edge and planar features from a labelled range image (labels from segment_ground and
+/// cluster_range_image). points_out gives each pixel's output position (de-skewed or raw),
+/// indexed like Scan::points. Fills every field of ScanFeatures except the counters.
+ScanFeatures extract_features(const RangeImage& image, const std::vector<int>& labels,
+                              const PointCloud& points_out, const FeatureExtractionConfig& config);
+
+}  // namespace legofn

@@ -1,0 +1,40 @@
+#pragma once
+
+#include "legofn/clustering.hpp"
+#include "legofn/feature_extraction.hpp"
+#include "legofn/features.hpp"
+#include "legofn/ground_segmentation.hpp"
+#include "legofn/range_image.hpp"
+#include "legofn/sensor.hpp"
+#include "legofn/types.hpp"
+
+namespace legofn {
+
+struct FrontEndConfig {
+  RangeImageConfig range_image;
+  GroundSegmentationConfig ground;
+  ClusteringConfig clustering;  ///< min_cluster_points = 30 (paper step 1)
+  FeatureExtractionConfig features;
+  bool deskew = true;  ///< uses Scan::time when present
+};
+
+/// Stages 1-4 of one sweep: projection, ground, clusters, features (paper step 1).
+class FrontEnd {
+ public:
+  /// Throws InvalidInput when the sensor model cannot build a range image.
+  FrontEnd(const SensorModel& sensor, const FrontEndConfig& config);
+
+  /// motion_guess = expected T_prev_curr over one sweep, used to de-skew points by their
+  /// per-point time (ignored when the scan has no time field). The output is in the sensor frame
+  /// at the sweep start (Scan::timestamp).
+  ScanFeatures process(const Scan& scan, const Pose& motion_guess = Pose::Identity()) const;
+
+  const SensorModel& sensor() const { return sensor_; }
+  const FrontEndConfig& config() const { return config_; }
+
+ private:
+  SensorModel sensor_;
+  FrontEndConfig config_;
+};
+
+}  // namespace legofn

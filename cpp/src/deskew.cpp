@@ -1,0 +1,29 @@
+#include "legofn/deskew.hpp"
+
+#include <string>
+
+#include "legofn/error.hpp"
+
+namespace legofn {
+
+Pose interpolate_motion(const Pose& T_start_end, double s) {
+  const Eigen::AngleAxisd rotation(T_start_end.rotation());
+  Pose T = Pose::Identity();
+  T.linear() = Eigen::AngleAxisd(s * rotation.angle(), rotation.axis()).toRotationMatrix();
+  T.translation() = s * T_start_end.translation();
+  return T;
+}
+
+PointCloud deskew(const PointCloud& points, const std::vector<float>& time_s,
+                  const Pose& T_start_end, double scan_period_s) {
+  if (time_s.size() != points.size())
+    throw InvalidInput("deskew: " + std::to_string(time_s.size()) + " times for " +
+                       std::to_string(points.size()) + " points");
+  if (!(scan_period_s > 0.0)) throw InvalidInput("deskew: scan_period_s must be positive");
+  PointCloud out(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i)
+    out[i] = interpolate_motion(T_start_end, time_s[i] / scan_period_s) * points[i];
+  return out;
+}
+
+}  // namespace legofn

@@ -1,0 +1,183 @@
+#include "legofn/feature_extraction.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "legofn/voxel_grid.hpp"
+
+namespace legofn {
+
+namespace {
+
+/// One segmented pixel of a row, in column order.
+struct RowPoint {
+  int col;
+  float range_m;
+  int point;
+  int label;
+};
+
+/// Picks features in one row, following LeGO-LOAM's featureAssociation.
+class RowExtractor {
+ public:
+  RowExtractor(const FeatureExtractionConfig& config, const PointCloud& points)
+      : cfg_(config), points_(points) {}
+
+  void run(const std::vector<RowPoint>& row, int row_index, ScanFeatures& out) {
+    const int k = cfg_.half_window;
+    const int n = static_cast<int>(row.size());
+    if (n < 2 * k + 1) return;
+    compute_curvature(row);
+    mark_unreliable(row);
+    less_flat_.clear();
+    for (int s = 0; s < cfg_.sectors; ++s) {
+      const int begin = k + (n - 2 * k) * s / cfg_.sectors;
+      const int end = k + (n - 2 * k) * (s + 1) / cfg_.sectors;  // exclusive
+      if (end <= begin) continue;
+      order_.resize(static_cast<std::size_t>(end - begin));
+      std::iota(order_.begin(), order_.end(), begin);
+      std::sort(order_.begin(), order_.end(), [&](int a, int b) { return curv(a) < curv(b); });
+      pick_edges(row, row_index, out);
+      pick_flats(row, out);
+      for (int i = begin; i < end; ++i)
+        if (!edge_[static_cast<std::size_t>(i)]) less_flat_.push_back(position(row, i));
+    }
+    for (const Vec3& p : voxel_downsample(less_flat_, cfg_.less_flat_voxel_m)) {
+      out.planar_less_flat.push_back(p);
+      out.planar_less_flat_row.push_back(row_index);
+    }
+  }
+
+ private:
+  double curv(int i) const { return curvature_[static_cast<std::size_t>(i)]; }
+  const Vec3& position(const std::vector<RowPoint>& row, int i) const {
+    return points_[static_cast<std::size_t>(row[static_cast<std::size_t>(i)].point)];
+  }
+
+  // LOAM eq. (1) on ranges, as LeGO-LOAM: c_i = (sum_{j in S} r_j - |S| r_i)^2.
+  void compute_curvature(const std::vector<RowPoint>& row) {
+    const int k = cfg_.half_window, n = static_cast<int>(row.size());
+    curvature_.assign(row.size(), 0.0);
+    picked_.assign(row.size(), 0);
+    edge_.assign(row.size(), 0);
+    for (int i = 0; i < n; ++i) {
+      if (i < k || i >= n - k) {
+        picked_[static_cast<std::size_t>(i)] = 1;
+        continue;
+      }
+      double diff = -2.0 * k * row[static_cast<std::size_t>(i)].range_m;
+      for (int j = i - k; j <= i + k; ++j)
+        if (j != i) diff += row[static_cast<std::size_t>(j)].range_m;
+      curvature_[static_cast<std::size_t>(i)] = diff * diff;
+    }
+  }
+
+  // Occluded and parallel-beam points (LOAM Fig. 4): their neighbourhood changes with the
+  // viewpoint, so they are never features.
+  void mark_unreliable(const std::vector<RowPoint>& row) {
+    const int k = cfg_.half_window, n = static_cast<int>(row.size());
+    auto mark = [&](int from, int to) {
+      for (int j = std::max(from, 0); j <= std::min(to, n - 1); ++j)
+        picked_[static_cast<std::size_t>(j)] = 1;
+    };
+    for (int i = k; i < n - k; ++i) {
+      const auto& a = row[static_cast<std::size_t>(i)];
+      const auto& b = row[static_cast<std::size_t>(i + 1)];
+      if (b.col - a.col < cfg_.max_column_gap) {
+        if (a.range_m - b.range_m > cfg_.occlusion_jump_m) mark(i - k, i);
+        if (b.range_m - a.range_m > cfg_.occlusion_jump_m) mark(i + 1, i + 1 + k);
+      }
+      const double r = a.range_m;
+      const double d_prev = std::abs(row[static_cast<std::size_t>(i - 1)].range_m - r);
+      const double d_next = std::abs(b.range_m - r);
+      if (d_prev > cfg_.parallel_beam_ratio * r && d_next > cfg_.parallel_beam_ratio * r)
+        picked_[static_cast<std::size_t>(i)] = 1;
+    }
+  }
+
+  // A chosen feature suppresses its close neighbours so features spread out.
+  void suppress_neighbours(const std::vector<RowPoint>& row, int i) {
+    const int k = cfg_.half_window, n = static_cast<int>(row.size());
+    picked_[static_cast<std::size_t>(i)] = 1;
+    for (int dir : {1, -1}) {
+      for (int l = 1; l <= k; ++l) {
+        const int j = i + dir * l, prev = j - dir;
+        if (j < 0 || j >= n) break;
+        if (std::abs(row[static_cast<std::size_t>(j)].col -
+                     row[static_cast<std::size_t>(prev)].col) > cfg_.max_column_gap)
+          break;
+        picked_[static_cast<std::size_t>(j)] = 1;
+      }
+    }
+  }
+
+  void pick_edges(const std::vector<RowPoint>& row, int row_index, ScanFeatures& out) {
+    int count = 0;
+    for (auto it = order_.rbegin(); it != order_.rend(); ++it) {
+      const int i = *it;
+      if (curv(i) <= cfg_.edge_threshold) break;
+      if (picked_[static_cast<std::size_t>(i)] ||
+          row[static_cast<std::size_t>(i)].label == static_cast<int>(Label::kGround))
+        continue;
+      if (++count > cfg_.max_less_sharp_per_sector) break;
+      if (count <= cfg_.max_sharp_per_sector) out.edge_sharp.push_back(position(row, i));
+      out.edge_less_sharp.push_back(position(row, i));
+      out.edge_less_sharp_row.push_back(row_index);
+      edge_[static_cast<std::size_t>(i)] = 1;
+      suppress_neighbours(row, i);
+    }
+  }
+
+  // Planar query points come from the ground only (LeGO-LOAM): they drive the first LM step.
+  void pick_flats(const std::vector<RowPoint>& row, ScanFeatures& out) {
+    int count = 0;
+    for (const int i : order_) {
+      if (curv(i) >= cfg_.planar_threshold || count >= cfg_.max_flat_per_sector) break;
+      if (picked_[static_cast<std::size_t>(i)] ||
+          row[static_cast<std::size_t>(i)].label != static_cast<int>(Label::kGround))
+        continue;
+      ++count;
+      out.planar_flat.push_back(position(row, i));
+      suppress_neighbours(row, i);
+    }
+  }
+
+  const FeatureExtractionConfig& cfg_;
+  const PointCloud& points_;
+  std::vector<double> curvature_;
+  std::vector<char> picked_, edge_;
+  std::vector<int> order_;
+  PointCloud less_flat_;
+};
+
+}  // namespace
+
+ScanFeatures extract_features(const RangeImage& image, const std::vector<int>& labels,
+                              const PointCloud& points_out, const FeatureExtractionConfig& config) {
+  ScanFeatures out;
+  RowExtractor extractor(config, points_out);
+  std::vector<RowPoint> row;
+  const int ground = static_cast<int>(Label::kGround);
+  const int stride = std::max(config.ground_column_stride, 1);
+  for (int r = 0; r < image.rows; ++r) {
+    row.clear();
+    for (int c = 0; c < image.cols; ++c) {
+      const auto px = static_cast<std::size_t>(image.pixel(r, c));
+      const int label = labels[px];
+      if (label < ground) continue;  // empty or outlier
+      const Vec3& p = points_out[static_cast<std::size_t>(image.point_index[px])];
+      if (label == ground) {
+        out.ground.push_back(p);
+        if (c % stride != 0) continue;
+      }
+      row.push_back({c, image.range_m[px], image.point_index[px], label});
+      out.segmented.push_back(p);
+      out.segmented_label.push_back(label);
+    }
+    extractor.run(row, r, out);
+  }
+  return out;
+}
+
+}  // namespace legofn
