@@ -134,8 +134,10 @@ def detect_sensor(frames) -> tuple[str, str]:
     elevations = np.concatenate([_elevations_deg(f.points) for f in frames])
     if len(elevations) < 100:
         return "generic", "too few points beyond 2 m to tell the sensor"
-    scored = sorted(((_log_likelihood(p.vertical_angles_deg, elevations), p) for p in presets),
-                    key=lambda s: -s[0][0])  # fmt: skip
+    scored = sorted(
+        ((_log_likelihood(p.vertical_angles_deg, elevations), p) for p in presets),
+        key=lambda s: -s[0][0],
+    )
     (_, sigma), best = scored[0]
     twins = [
         p.name for _, p in scored if np.array_equal(p.vertical_angles_deg, best.vertical_angles_deg)
@@ -188,3 +190,13 @@ def _break_tie(names: list[str], frames) -> tuple[str, str]:
     name = next((n for n in names if n.startswith("rs") == has_nan), names[0])
     note = f"; {', '.join(n for n in names if n != name)} has the same geometry"
     return name, note + (", NaN points suggest RoboSense" if has_nan else "")
+
+
+def auto_preset(frames) -> tuple[SensorPreset, str]:
+    """`--sensor auto`: the detected preset, ready to use (generic gets its measured angles)."""
+    name, reason = detect_sensor(frames)
+    if name == "generic":
+        if not ring_elevations_deg(frames):
+            raise InputError(None, f"cannot tell the sensor ({reason}): pass --sensor NAME")
+        return generic_preset(frames), reason
+    return load_preset(name), reason
