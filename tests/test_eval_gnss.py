@@ -148,3 +148,17 @@ def test_real_orchard_rtk_track_as_position_only_ground_truth(tmp_path):
     assert sim3["drift"]["t_err_pct"] < 1e-6
     assert se3["ate"]["rmse"] > 0.05
     assert sim3["scale"] == pytest.approx(1 / 1.01, rel=1e-9) and sim3["ate"]["max"] < 1e-6
+
+
+def test_tum_file_of_gnss_fixes_is_position_only(tmp_path):
+    from legofn.eval import load_trajectory
+    from legofn.io import write_poses_tum
+
+    t = np.arange(50) * 0.2
+    T = np.tile(np.eye(4), (50, 1, 1))
+    T[:, 0, 3], T[:, 1, 3] = np.cos(t) * 5, np.sin(t) * 5  # driving a circle, quaternion fixed
+    write_poses_tum(tmp_path / "gnss.txt", t, T)
+    assert not load_trajectory(tmp_path / "gnss.txt").has_orientation
+    T[:, :2, :2] = [[[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]] for a in t]
+    write_poses_tum(tmp_path / "poses.txt", t, T)  # the same drive with real headings
+    assert load_trajectory(tmp_path / "poses.txt").has_orientation

@@ -7,10 +7,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from legofn.errors import InputError
 from legofn.eval.gnss import read_position_file
 from legofn.eval.gnss_bag import is_bag, read_navsatfix
-from legofn.eval.trajectory import Trajectory
+from legofn.eval.trajectory import Trajectory, path_length_m
 
 FORMATS = ("kitti", "tum", "xyz", "lla")
 
@@ -24,7 +26,7 @@ def load_trajectory(
 
     format=None tells the format from the numbers per line (4 columns: lla when a header names
     latitude, else xyz). positions_only drops orientations, e.g. for TUM files written from
-    GNSS fixes whose quaternions carry no information.
+    GNSS fixes; a moving trajectory with one constant orientation is taken as such a file.
     """
     path = Path(path)
     if is_bag(path):
@@ -41,7 +43,15 @@ def load_trajectory(
 
     poses = read_poses(path, format)
     traj = Trajectory.from_matrices(poses.poses, poses.timestamps)
-    return traj.position_only() if positions_only else traj
+    return traj.position_only() if positions_only or _orientation_is_filler(traj) else traj
+
+
+def _orientation_is_filler(traj: Trajectory) -> bool:
+    """GNSS fixes written as TUM carry one constant (usually identity) quaternion: a moving
+    platform whose orientation never changes, even in the 9th digit, has no orientation data."""
+    if traj.rotations is None or len(traj) < 3 or path_length_m(traj.positions_m) < 1.0:
+        return False
+    return float(np.ptp(traj.rotations, axis=0).max()) < 1e-9
 
 
 def _first_data_width(path: Path) -> int:
