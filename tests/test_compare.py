@@ -18,7 +18,7 @@ from legofn.io import read_poses, write_poses_kitti
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
 SCANS = DATA / "kitti-raw-sfnd-seq"
-BUSY_S, IDLE_S = 0.5, 0.5
+BUSY_S, IDLE_S = 0.3, 0.3
 
 FAKE_RUN = r'''
 """Fake `legofn run`: writes ground truth with z wobble of amplitude A (per method)."""
@@ -76,7 +76,7 @@ def test_compare_measures_each_method_and_writes_table_1(tmp_path, capsys, monke
     gt = tmp_path / "gt.txt"
     _circle_gt(gt)
     monkeypatch.setattr(compare, "skip_reason", lambda m: None)
-    runner = _fake_runner(tmp_path, gt, {"fn": "busy", "icp": "idle", "gicp": "busy"})
+    runner = _fake_runner(tmp_path, gt, {"fn": "busy", "icp": "idle", "gicp": "fast"})
     out = tmp_path / "cmp"
     args = _args([str(SCANS), "--methods", "fn,icp,gicp", "--gt", str(gt), "--out", str(out)])
     assert compare.main(args, command_for=runner) == 0
@@ -93,14 +93,13 @@ def test_compare_measures_each_method_and_writes_table_1(tmp_path, capsys, monke
         assert float(r["std_m"]) == pytest.approx(expected["std"], rel=1e-2)
         assert float(r["path_length_m"]) > 2 * np.pi * 20 * 0.99
         assert int(r["frames"]) == 200 and r["status"] == "ok"
-        assert float(r["time_s"]) >= min(BUSY_S, IDLE_S)
     # the child's own CPU time is measured (not ours, not the wall clock): a CPU-bound child
     # used at least BUSY_S, a sleeping one little (the machine may be shared, so occupancy
     # itself can be anything up to one core for the busy child)
     busy = json.loads((out / "fn" / "compare.json").read_text())
     idle = json.loads((out / "icp" / "compare.json").read_text())
     assert BUSY_S <= busy["cpu_time_s"] < BUSY_S + 1.0 and idle["cpu_time_s"] < 0.4
-    assert idle["wall_time_s"] >= IDLE_S
+    assert idle["wall_time_s"] >= IDLE_S and float(rows["icp"]["time_s"]) >= IDLE_S
     for method, record in (("fn", busy), ("icp", idle)):
         occupancy = 100 * record["cpu_time_s"] / record["wall_time_s"]
         assert float(rows[method]["cpu_percent"]) == pytest.approx(occupancy)

@@ -124,11 +124,12 @@ def test_report_without_ground_truth_or_map(tmp_path):
 
 def test_report_with_unusable_ground_truth_says_why(tmp_path):
     make_run(tmp_path / "run")
+    (tmp_path / "run" / "map.pcd").unlink()
     gt = tmp_path / "short_gt.txt"
     write_poses_kitti(gt, orchard_drive()[:50])  # no stamps and 50 poses for 600 scans
     page = write_report(tmp_path / "run", gt).read_text()
     assert "Ground truth not used" in page and "counts must agree" in page
-    assert len(_images(page)) == 3  # trajectory, map, timing
+    assert len(_images(page)) == 2  # trajectory, timing
 
 
 def _non_background_fraction(png: Path) -> float:
@@ -141,7 +142,6 @@ def _non_background_fraction(png: Path) -> float:
 def test_report_renders_in_headless_chromium(tmp_path):
     gt = make_run(tmp_path / "run")
     page = write_report(tmp_path / "run", gt)
-    # a probe page loads the report in an iframe and prints how its images decoded
     shot = tmp_path / "shot.png"
     cmd = [
         CHROMIUM,
@@ -155,21 +155,16 @@ def test_report_renders_in_headless_chromium(tmp_path):
         f"--user-data-dir={tmp_path / 'profile'}",
         "--window-size=1200,4000",
         f"--screenshot={shot}",
+        "--dump-dom",
         "--virtual-time-budget=5000",
-        page.as_uri(),
+        _probe(tmp_path, page).as_uri(),
     ]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
     assert shot.is_file(), r.stderr[-2000:]
     # not blank: the plots and tables cover a good part of the page
     assert _non_background_fraction(shot) > 0.05
-    dump = subprocess.run(
-        cmd[:-3] + ["--dump-dom", "--virtual-time-budget=5000", _probe(tmp_path, page).as_uri()],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    sizes = re.findall(r"IMG (\d+)x(\d+) (\d+)x(\d+)", dump.stdout)
-    assert len(sizes) == 4, dump.stdout[-2000:]
+    sizes = re.findall(r"IMG (\d+)x(\d+) (\d+)x(\d+)", r.stdout)
+    assert len(sizes) == 4, r.stdout[-2000:]
     for natural_w, natural_h, shown_w, shown_h in (map(int, s) for s in sizes):
         assert natural_w >= 400 and natural_h >= 200  # decoded
         assert shown_w >= 400 and shown_h >= 100  # laid out at a visible size
