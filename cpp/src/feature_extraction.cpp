@@ -16,6 +16,9 @@ struct RowPoint {
   float range_m;
   int point;
   int label;
+  /// The surface goes on into returns that segmentation dropped (on the left / right column):
+  /// the end of the row segment there is not a real silhouette.
+  bool continues_left = false, continues_right = false;
 };
 
 /// Picks features in one row, following LeGO-LOAM's featureAssociation.
@@ -74,13 +77,18 @@ class RowExtractor {
   }
 
   // Occluded and parallel-beam points (LOAM Fig. 4): their neighbourhood changes with the
-  // viewpoint, so they are never features.
+  // viewpoint, so they are never features. Nor are points whose window reaches across a
+  // surface that segmentation cut off (its range jump is an artefact of the cut).
   void mark_unreliable(const std::vector<RowPoint>& row) {
     const int k = cfg_.half_window, n = static_cast<int>(row.size());
     auto mark = [&](int from, int to) {
       for (int j = std::max(from, 0); j <= std::min(to, n - 1); ++j)
         picked_[static_cast<std::size_t>(j)] = 1;
     };
+    for (int i = 0; i < n; ++i) {
+      if (row[static_cast<std::size_t>(i)].continues_right) mark(i - k, i);
+      if (row[static_cast<std::size_t>(i)].continues_left) mark(i, i + k);
+    }
     for (int i = k; i < n - k; ++i) {
       const auto& a = row[static_cast<std::size_t>(i)];
       const auto& b = row[static_cast<std::size_t>(i + 1)];
@@ -160,6 +168,7 @@ ScanFeatures extract_features(const RangeImage& image, const std::vector<int>& l
   std::vector<RowPoint> row;
   const int ground = static_cast<int>(Label::kGround);
   const int stride = std::max(config.ground_column_stride, 1);
+  const double column_rad = 2.0 * M_PI / image.cols;
   for (int r = 0; r < image.rows; ++r) {
     row.clear();
     for (int c = 0; c < image.cols; ++c) {
@@ -171,7 +180,28 @@ ScanFeatures extract_features(const RangeImage& image, const std::vector<int>& l
         out.ground.push_back(p);
         if (c % stride != 0) continue;
       }
-      row.push_back({c, image.range_m[px], image.point_index[px], label});
+      RowPoint rp{c, image.range_m[px], image.point_index[px], label};
+      // Walk into the dropped returns beside the point while the surface stays smooth; a cut
+      // through a wide surface (a wall seen at a grazing angle) is an artefact, the cut through
+      // the flank of a trunk is close enough to its silhouette.
+      auto continues = [&](int step) {
+        float last = rp.range_m;
+        double width_m = 0.0;
+        for (int k = 1; k <= image.cols / 4; ++k) {
+          const auto npx = static_cast<std::size_t>(
+              image.pixel(r, ((c + step * k) % image.cols + image.cols) % image.cols));
+          if (labels[npx] != static_cast<int>(Label::kOutlier) ||
+              std::abs(image.range_m[npx] - last) >= config.occlusion_jump_m)
+            return false;
+          last = image.range_m[npx];
+          width_m += last * column_rad;
+          if (width_m >= config.min_cut_surface_m) return true;
+        }
+        return false;
+      };
+      rp.continues_left = continues(-1);
+      rp.continues_right = continues(+1);
+      row.push_back(rp);
       out.segmented.push_back(p);
       out.segmented_label.push_back(label);
     }

@@ -42,7 +42,9 @@ Mat3 skew(const Vec3& v) {
   return S;
 }
 
-/// Local parameterisation x = (rx, ry, rz, tx, ty, tz): T <- T * exp(x), x restricted to `dofs`.
+/// Local parameterisation x = (rx, ry, rz, tx, ty, tz) in the previous scan's frame:
+/// T <- exp(x) * T, x restricted to `dofs`. In that frame the ground is close to z = const, so
+/// step 2's moves (yaw, tx, ty) leave step 1's ground constraints (roll, pitch, tz) nearly intact.
 using Dofs = std::array<int, 3>;
 Pose apply_update(const Pose& T, const Dofs& dofs, const Vec3& delta) {
   Vec6 x = Vec6::Zero();
@@ -51,35 +53,39 @@ Pose apply_update(const Pose& T, const Dofs& dofs, const Vec3& delta) {
   const double angle = x.head<3>().norm();
   if (angle > 0) D.linear() = Eigen::AngleAxisd(angle, x.head<3>() / angle).toRotationMatrix();
   D.translation() = x.tail<3>();
-  return T * D;
+  return D * T;
 }
 
-/// Huber cost of the matches at T; with H and g also the normal equations (restricted to dofs).
+/// Huber cost of the matches at T; with H and g also the normal equations (restricted to dofs),
+/// and with H_geometry the unweighted J^T J, which measures what the matches can observe.
 template <class Match>
 double accumulate(const std::vector<Match>& matches, const Pose& T, const Dofs& dofs,
-                  double huber_m, Mat3* H, Vec3* g) {
+                  double huber_m, Mat3* H, Vec3* g, Mat3* H_geometry = nullptr) {
   constexpr int M = Match::kDim;
   if (H) H->setZero();
   if (g) g->setZero();
+  if (H_geometry) H_geometry->setZero();
   double cost = 0.0;
-  const Mat3 R = T.linear();
   for (const Match& m : matches) {
+    const Vec3 p = T * m.q;
     Eigen::Matrix<double, M, 1> r;
     Eigen::Matrix<double, M, 3> J_p;
-    m.residual(T * m.q, r, J_p);
+    m.residual(p, r, J_p);
     const double norm = r.norm();
     const bool inlier = norm <= huber_m;
     cost += inlier ? 0.5 * norm * norm : huber_m * (norm - 0.5 * huber_m);
     if (!H) continue;
-    // d(T exp(x) q)/dx at x = 0: rotation -R [q]x, translation R.
+    // d(exp(x) T q)/dx at x = 0: rotation -[p]x, translation I.
     Eigen::Matrix<double, 3, 6> J_x;
-    J_x << -R * skew(m.q), R;
+    J_x << -skew(p), Mat3::Identity();
     const Eigen::Matrix<double, M, 6> J6 = J_p * J_x;
     Eigen::Matrix<double, M, 3> J;
     for (int i = 0; i < 3; ++i) J.col(i) = J6.col(dofs[static_cast<std::size_t>(i)]);
     const double w = inlier ? 1.0 : huber_m / norm;
-    *H += w * J.transpose() * J;
+    const Mat3 JtJ = J.transpose() * J;
+    *H += w * JtJ;
     *g += w * J.transpose() * r;
+    if (H_geometry) *H_geometry += JtJ;
   }
   return cost;
 }
@@ -100,13 +106,15 @@ StepResult solve_step(Pose& T, const Dofs& dofs, const Associate& associate,
   for (out.iterations = 1; out.iterations <= cfg.max_iterations; ++out.iterations) {
     const std::vector<Match> matches = associate(T);
     out.matches = static_cast<int>(matches.size());
-    Mat3 H;
+    Mat3 H, H_geometry;
     Vec3 g;
-    const double cost = accumulate(matches, T, dofs, cfg.huber_threshold_m, &H, &g);
+    const double cost = accumulate(matches, T, dofs, cfg.huber_threshold_m, &H, &g, &H_geometry);
     // Degeneracy (Zhang, Kaess & Singh 2016, used by LOAM): eigen-directions of the normal
     // equations with small eigenvalues are not constrained by the data; the update is projected
-    // onto the well-conditioned ones, so those directions keep their initial guess.
-    const Eigen::SelfAdjointEigenSolver<Mat3> eig(H);
+    // onto the well-conditioned ones, so those directions keep their initial guess. The test
+    // uses the unweighted equations: robust weights shrink while the estimate is still far off,
+    // which would otherwise freeze a well-constrained problem at its initial guess.
+    const Eigen::SelfAdjointEigenSolver<Mat3> eig(H_geometry);
     const Eigen::Array3d keep =
         (eig.eigenvalues().array() >= cfg.degeneracy_eigenvalue_min).cast<double>();
     out.degenerate = (keep < 0.5).any();
@@ -206,6 +214,7 @@ OdometryResult Odometry::update(const ScanFeatures& features) {
   const double max_sq =
       config_.max_correspondence_distance_m * config_.max_correspondence_distance_m;
   const int gap = config_.max_row_gap;
+  const double min_normal_z = std::cos(config_.max_ground_tilt_rad);
 
   auto plane_matches = [&](const Pose& T) {
     std::vector<PlaneMatch> out;
@@ -224,6 +233,8 @@ OdometryResult Odometry::update(const ScanFeatures& features) {
       // Nearly collinear triples give no reliable normal.
       if (n.norm() < 0.1 * (b - a).norm() * (c - a).norm()) continue;
       const Vec3 unit = n.normalized();
+      // Ground queries must meet ground-like planes, not the flank of a trunk near its foot.
+      if (std::abs(unit.z()) < min_normal_z) continue;
       out.push_back({q, unit, -unit.dot(a)});
     }
     return out;
@@ -245,15 +256,23 @@ OdometryResult Odometry::update(const ScanFeatures& features) {
   };
 
   Pose T = config_.constant_velocity_prior ? last_motion_ : Pose::Identity();
-  // Step 1: ground planes fix (roll, pitch, tz); step 2: edges fix (yaw, tx, ty).
-  const StepResult ground = solve_step<PlaneMatch>(T, {0, 1, 5}, plane_matches, config_);
-  const StepResult edge = solve_step<LineMatch>(T, {2, 3, 4}, line_matches, config_);
-
+  // Step 1: ground planes fix (roll, pitch, tz); step 2: edges fix (yaw, tx, ty). When the
+  // ground is tilted in the previous frame the two couple slightly, so the pair is repeated
+  // while step 2 still moves the estimate.
+  for (int round = 0; round < config_.max_rounds; ++round) {
+    const Pose T_before = T;
+    const StepResult ground = solve_step<PlaneMatch>(T, {0, 1, 5}, plane_matches, config_);
+    const StepResult edge = solve_step<LineMatch>(T, {2, 3, 4}, line_matches, config_);
+    result.degenerate = ground.degenerate || edge.degenerate;
+    result.iterations += ground.iterations + edge.iterations;
+    result.num_planar_correspondences = ground.matches;
+    result.num_edge_correspondences = edge.matches;
+    const Pose D = T_before.inverse() * T;
+    if (D.translation().norm() < config_.round_translation_m &&
+        Eigen::AngleAxisd(D.linear()).angle() < config_.round_rotation_rad)
+      break;
+  }
   result.T_prev_curr = T;
-  result.degenerate = ground.degenerate || edge.degenerate;
-  result.iterations = ground.iterations + edge.iterations;
-  result.num_planar_correspondences = ground.matches;
-  result.num_edge_correspondences = edge.matches;
   last_motion_ = T;
   T_odom_lidar_ = T_odom_lidar_ * T;
   edges_ = std::move(edges);

@@ -118,3 +118,30 @@ inline Scan simulate(const Scene& scene, const SensorModel& sensor, const SimOpt
 }
 
 }  // namespace legofn::synth
+
+namespace legofn::synth {
+
+/// An orchard block: two rows of trunks 3 m either side of the sensor, a shed and a wall, on flat
+/// ground. Enough structure for every direction of the odometry.
+inline Scene orchard_scene() {
+  Scene scene;
+  for (int i = -6; i <= 6; ++i) {
+    scene.poles.push_back({4.0 * i + 0.5, 3.0, 0.15, 0.0, 3.0});
+    scene.poles.push_back({4.0 * i - 0.5, -3.5, 0.12, 0.0, 3.0});
+  }
+  scene.boxes.push_back({{10, 6, 0}, {14, 10, 3}});        // shed
+  scene.boxes.push_back({{-12, -12, 0}, {-4, -11, 2.5}});  // wall
+  scene.boxes.push_back({{22, -4, 0}, {23, 5, 2.5}});      // end wall of the block
+  return scene;
+}
+
+inline Pose make_pose(double x, double y, double z, double roll, double pitch, double yaw) {
+  Pose T = Pose::Identity();
+  T.linear() = (Eigen::AngleAxisd(yaw, Vec3::UnitZ()) * Eigen::AngleAxisd(pitch, Vec3::UnitY()) *
+                Eigen::AngleAxisd(roll, Vec3::UnitX()))
+                   .toRotationMatrix();
+  T.translation() = Vec3(x, y, z);
+  return T;
+}
+
+}  // namespace legofn::synth

@@ -21,6 +21,10 @@ struct FeatureExtractionConfig {
   /// makes the far side's points unreliable (they can be occluded after moving).
   double occlusion_jump_m = 0.3;
   int max_column_gap = 10;
+  /// A row segment that ends where segmentation dropped at least this much more of the same
+  /// smooth surface (a wall at a grazing angle split by the clustering angle) has no real edge
+  /// there; its end points are not features.
+  double min_cut_surface_m = 0.3;
   /// Parallel beam: a point whose range differs from both neighbours by more than this fraction
   /// of its range lies on a surface nearly parallel to the beam.
   double parallel_beam_ratio = 0.02;

@@ -13,12 +13,20 @@ struct OdometryConfig {
   double max_correspondence_distance_m = 5.0;
   /// The second (and third) target point is searched this many rows around the first one.
   int max_row_gap = 2;
+  /// A ground point's target plane must be inclined less than this (the targets also hold
+  /// non-ground surfaces).
+  double max_ground_tilt_rad = 0.35;
   double huber_threshold_m = 0.1;  ///< residuals above it are down-weighted (robust loss)
   /// Directions of the normal equations whose eigenvalue is below this are degenerate
   /// (Zhang et al. 2016, as in LOAM: 10); the update is projected off them.
   double degeneracy_eigenvalue_min = 10.0;
   double convergence_rotation_rad = 1e-5;
   double convergence_translation_m = 1e-5;
+  /// Rounds of (step 1, step 2); another round runs while a round moved the estimate by more
+  /// than round_translation_m or round_rotation_rad.
+  int max_rounds = 3;
+  double round_translation_m = 0.01;
+  double round_rotation_rad = 0.0017;
   /// Start each scan from the previous motion (constant velocity) rather than identity.
   bool constant_velocity_prior = true;
 };
