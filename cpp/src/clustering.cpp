@@ -18,14 +18,23 @@ int cluster_range_image(const RangeImage& image, const SensorModel& sensor,
   // Temporary labels, gone on return: in the current search / in a dropped cluster (so that its
   // pixels do not seed another search).
   const int pending = -3, dropped = -4;
-  const double horizontal_step_rad = 2.0 * M_PI / image.cols;
   const double tan_threshold = std::tan(config.angle_threshold_rad);
+  // sin and cos of the angle between neighbouring beams: one value across columns, one per pair
+  // of rows (the table need not be uniform).
+  const double horizontal_rad = 2.0 * M_PI / image.cols;
+  const double sin_h = std::sin(horizontal_rad), cos_h = std::cos(horizontal_rad);
+  std::vector<double> sin_v(static_cast<std::size_t>(image.rows)), cos_v(sin_v.size());
+  for (std::size_t r = 0; r + 1 < sin_v.size(); ++r) {
+    const double a = sensor.vertical_angles_rad[r + 1] - sensor.vertical_angles_rad[r];
+    sin_v[r] = std::sin(a);
+    cos_v[r] = std::cos(a);
+  }
 
   // Bogoslavskyi & Stachniss: with d1 >= d2 the ranges and alpha the angle between the beams,
   // beta = atan2(d2 sin(alpha), d1 - d2 cos(alpha)); a large beta means one smooth surface.
-  auto same_object = [&](float r_a, float r_b, double alpha) {
+  auto same_object = [&](float r_a, float r_b, double sin_a, double cos_a) {
     const double d1 = std::max(r_a, r_b), d2 = std::min(r_a, r_b);
-    const double num = d2 * std::sin(alpha), den = d1 - d2 * std::cos(alpha);
+    const double num = d2 * sin_a, den = d1 - d2 * cos_a;
     return den <= 0.0 || num > tan_threshold * den;
   };
 
@@ -49,11 +58,11 @@ int cluster_range_image(const RangeImage& image, const SensorModel& sensor,
         const int nc = (nb[1] + image.cols) % image.cols;
         const int npx = image.pixel(nr, nc);
         if (labels[static_cast<std::size_t>(npx)] != unlabelled) continue;
-        const double alpha =
-            nr == r ? horizontal_step_rad
-                    : std::abs(sensor.vertical_angles_rad[static_cast<std::size_t>(nr)] -
-                               sensor.vertical_angles_rad[static_cast<std::size_t>(r)]);
-        if (!same_object(range, image.range_m[static_cast<std::size_t>(npx)], alpha)) continue;
+        const auto lower = static_cast<std::size_t>(std::min(r, nr));
+        const bool across = nr == r;
+        if (!same_object(range, image.range_m[static_cast<std::size_t>(npx)],
+                         across ? sin_h : sin_v[lower], across ? cos_h : cos_v[lower]))
+          continue;
         labels[static_cast<std::size_t>(npx)] = pending;
         queue.push_back(npx);
       }

@@ -17,29 +17,34 @@ std::vector<int> segment_ground(const RangeImage& image, const PointCloud& point
     ++ground_rows;
   const int ground = static_cast<int>(Label::kGround);
 
+  // |atan2(dz, horizontal) - pitch| <= max_slope without trigonometry per pair.
+  const double tan_low = std::tan(config.sensor_pitch_rad - config.max_slope_rad);
+  const double tan_high = std::tan(config.sensor_pitch_rad + config.max_slope_rad);
   auto is_flat = [&](int lower, int upper) {
     const Vec3 d = points[static_cast<std::size_t>(image.point_index[upper])] -
                    points[static_cast<std::size_t>(image.point_index[lower])];
-    const double slope = std::atan2(d.z(), std::hypot(d.x(), d.y()));
-    return std::abs(slope - config.sensor_pitch_rad) <= config.max_slope_rad;
+    const double horizontal = std::sqrt(d.x() * d.x() + d.y() * d.y());
+    return d.z() >= tan_low * horizontal && d.z() <= tan_high * horizontal;
   };
-  // Next filled pixel of the column in direction step (+1 up, -1 down) within the gap, or -1.
-  auto next_filled = [&](int r, int c, int step) {
-    for (int k = 1; k <= 1 + config.max_row_gap; ++k) {
-      const int rr = r + step * k;
-      if (rr < 0 || rr >= image.rows) return -1;
-      if (!image.empty(image.pixel(rr, c))) return image.pixel(rr, c);
-    }
-    return -1;
-  };
+  // Filled rows of one column up to one past the ground rows, and the flatness of each pair of
+  // consecutive ones (only when they are at most max_row_gap empty rows apart).
+  std::vector<int> filled;
+  std::vector<char> pair_flat;
   for (int c = 0; c < image.cols; ++c) {
-    for (int r = 0; r < ground_rows; ++r) {
-      const int px = image.pixel(r, c);
-      if (image.empty(px)) continue;
-      const int below = next_filled(r, c, -1), above = next_filled(r, c, +1);
-      if ((below >= 0 || above >= 0) && (below < 0 || is_flat(below, px)) &&
-          (above < 0 || is_flat(px, above)))
-        labels[static_cast<std::size_t>(px)] = ground;
+    filled.clear();
+    for (int r = 0; r < image.rows && r <= ground_rows + config.max_row_gap; ++r)
+      if (!image.empty(image.pixel(r, c))) filled.push_back(r);
+    pair_flat.assign(filled.size(), 0);  // pair_flat[i]: filled[i] with filled[i + 1]
+    for (std::size_t i = 0; i + 1 < filled.size(); ++i)
+      pair_flat[i] = filled[i + 1] - filled[i] <= 1 + config.max_row_gap &&
+                     is_flat(image.pixel(filled[i], c), image.pixel(filled[i + 1], c));
+    for (std::size_t i = 0; i < filled.size() && filled[i] < ground_rows; ++i) {
+      const bool has_below = i > 0 && filled[i] - filled[i - 1] <= 1 + config.max_row_gap;
+      const bool has_above =
+          i + 1 < filled.size() && filled[i + 1] - filled[i] <= 1 + config.max_row_gap;
+      if ((has_below || has_above) && (!has_below || pair_flat[i - 1]) &&
+          (!has_above || pair_flat[i]))
+        labels[static_cast<std::size_t>(image.pixel(filled[i], c))] = ground;
     }
   }
   return labels;

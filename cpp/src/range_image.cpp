@@ -10,18 +10,28 @@ namespace legofn {
 
 namespace {
 
-/// Index of the table entry nearest to elevation_rad, or -1 when it lies outside the table by
-/// more than the tolerance. The table is ascending, so a binary search suffices.
-int nearest_row(const std::vector<double>& table, double elevation_rad, double tolerance_rad) {
-  if (elevation_rad < table.front() - tolerance_rad || elevation_rad > table.back() + tolerance_rad)
-    return -1;
-  const auto it = std::lower_bound(table.begin(), table.end(), elevation_rad);
-  if (it == table.begin()) return 0;
-  if (it == table.end()) return static_cast<int>(table.size()) - 1;
-  const auto below = it - 1;
-  const bool take_below = elevation_rad - *below < *it - elevation_rad;
-  return static_cast<int>((take_below ? below : it) - table.begin());
-}
+/// Nearest beam of the table by elevation, without trigonometry per point: the elevation is
+/// known through its sine z / range, and the sines of the midpoints between adjacent beams split
+/// [-1, 1] into one interval per beam (sine is monotonic on [-90, 90] deg).
+class BeamLookup {
+ public:
+  BeamLookup(const std::vector<double>& table, double tolerance_rad)
+      : sin_low_(std::sin(table.front() - tolerance_rad)),
+        sin_high_(std::sin(table.back() + tolerance_rad)) {
+    for (std::size_t i = 0; i + 1 < table.size(); ++i)
+      sin_mid_.push_back(std::sin(0.5 * (table[i] + table[i + 1])));
+  }
+  /// Row of the beam nearest to the elevation with this sine, -1 outside the field of view.
+  int row(double sin_elevation) const {
+    if (sin_elevation < sin_low_ || sin_elevation > sin_high_) return -1;
+    return static_cast<int>(std::upper_bound(sin_mid_.begin(), sin_mid_.end(), sin_elevation) -
+                            sin_mid_.begin());
+  }
+
+ private:
+  double sin_low_, sin_high_;
+  std::vector<double> sin_mid_;
+};
 
 }  // namespace
 
@@ -57,6 +67,7 @@ RangeImage project_to_range_image(const Scan& scan, const SensorModel& sensor,
   image.range_m.assign(pixels, 0.0f);
   image.point_index.assign(pixels, -1);
   const double cols_per_rad = image.cols / (2.0 * M_PI);
+  const BeamLookup beams(sensor.vertical_angles_rad, config.elevation_tolerance_rad);
 
   for (std::size_t i = 0; i < n; ++i) {
     const Vec3& p = scan.points[i];
@@ -72,14 +83,15 @@ RangeImage project_to_range_image(const Scan& scan, const SensorModel& sensor,
         throw InvalidInput("scan: ring " + std::to_string(row) + " outside the " +
                            std::to_string(image.rows) + " beams of sensor '" + sensor.name + "'");
     } else {
-      const double elevation = std::atan2(p.z(), std::hypot(p.x(), p.y()));
-      row = nearest_row(sensor.vertical_angles_rad, elevation, config.elevation_tolerance_rad);
+      row = beams.row(p.z() / range);
       if (row < 0) {
         ++image.num_dropped_invalid;
         continue;
       }
     }
-    int col = static_cast<int>((std::atan2(p.y(), p.x()) + M_PI) * cols_per_rad);
+    // Single precision is ample for the azimuth (1e-7 rad against bins of 1e-3) and faster.
+    const float azimuth = std::atan2(static_cast<float>(p.y()), static_cast<float>(p.x()));
+    int col = static_cast<int>((azimuth + M_PI) * cols_per_rad);
     col = std::clamp(col, 0, image.cols - 1);  // azimuth == pi exactly
     const auto px = static_cast<std::size_t>(image.pixel(row, col));
     if (image.point_index[px] >= 0 && image.range_m[px] <= range) continue;

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <limits>
 #include <random>
 
@@ -60,13 +61,15 @@ TEST(RangeImage, NearestBeamRecoversRingForAllPresets) {
 TEST(RangeImage, UsesRingFieldAndColumnsFollowAzimuth) {
   const SensorModel sensor = synth::uniform_sensor(16, -15, 15, 360);
   Scan scan;
-  scan.points = {{10, 0, 0}, {0, 10, 0}, {-10, 0.01, 0}, {0, -10, 0}};
+  // Azimuths half a bin (0.5 deg) past forward, left, behind and right.
+  for (double az_deg : {0.5, 90.5, -179.5, -89.5})
+    scan.points.push_back(10 * Vec3(std::cos(deg(az_deg)), std::sin(deg(az_deg)), 0));
   scan.ring = {3, 4, 5, 6};  // the ring field wins over the elevation
   const RangeImage image = project_to_range_image(scan, sensor);
-  EXPECT_EQ(image.point_index[static_cast<std::size_t>(image.pixel(3, 180))], 0);  // forward
-  EXPECT_EQ(image.point_index[static_cast<std::size_t>(image.pixel(4, 270))], 1);  // left
-  EXPECT_EQ(image.point_index[static_cast<std::size_t>(image.pixel(5, 359))], 2);  // behind
-  EXPECT_EQ(image.point_index[static_cast<std::size_t>(image.pixel(6, 90))], 3);   // right
+  EXPECT_EQ(image.point_index[static_cast<std::size_t>(image.pixel(3, 180))], 0);
+  EXPECT_EQ(image.point_index[static_cast<std::size_t>(image.pixel(4, 270))], 1);
+  EXPECT_EQ(image.point_index[static_cast<std::size_t>(image.pixel(5, 0))], 2);
+  EXPECT_EQ(image.point_index[static_cast<std::size_t>(image.pixel(6, 90))], 3);
   EXPECT_FLOAT_EQ(image.range_m[static_cast<std::size_t>(image.pixel(3, 180))], 10.0f);
 }
 

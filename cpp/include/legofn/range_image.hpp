@@ -10,8 +10,9 @@ namespace legofn {
 struct RangeImageConfig {
   /// Without a ring field a point goes to the beam of the table nearest to its elevation. Points
   /// more than this below the lowest or above the highest beam cannot come from the sensor and
-  /// are dropped. It only has to cover calibration offsets (HDL-64 beams deviate ~0.1-0.3 deg).
-  double elevation_tolerance_rad = 0.0175;  // 1 deg
+  /// are dropped. It covers calibration offsets and the lasers' mount offsets from the sensor
+  /// origin, which tilt close returns: KITTI's top HDL-64 beam (+2 deg) reads up to +3.8 deg.
+  double elevation_tolerance_rad = 0.035;  // 2 deg
 };
 
 /// Rows x columns image of a sweep (paper step 1). Row 0 is the lowest beam, column 0 looks
