@@ -62,12 +62,12 @@ def build_config(args: argparse.Namespace) -> dict:
 
 
 def resolve_sensor(name: str, dataset):
-    from legofn.sensors import detect_sensor, load_preset
+    from legofn.sensors import auto_preset, load_preset
 
     if name != "auto":
         return load_preset(name), f"--sensor {name}"
-    preset_name, reason = detect_sensor(dataset[0])
-    return load_preset(preset_name), reason
+    # auto_preset measures the beam table itself when no preset fits (the generic sensor).
+    return auto_preset(dataset.sample_frames(3))
 
 
 def main(args: argparse.Namespace) -> int:
