@@ -117,20 +117,27 @@ RegistrationResult align(const PreparedCloud& source, const PreparedCloud& targe
     case Method::kGicp:
       result = detail::align_gicp(source, target, options);
       break;
-    case Method::kFasterGicp:
-      result = detail::align_faster_gicp(source, target, options, true);
+    case Method::kFasterGicp: {
+      const auto kept = detail::planarity_filter(source, options);
+      result = detail::align_faster_gicp(source, target, kept, options, /*refine=*/true);
       break;
+    }
     case Method::kNdt:
-      result = detail::align_ndt(source, target, options);
+      result = detail::align_ndt(source.points(), target, options);
       break;
     case Method::kFn: {
       // The paper's loop registration: the filtered GICP brings the pose into NDT's basin, NDT
-      // on the voxel distributions refines it (section 2.3 steps 3 and 4).
+      // on the voxel distributions refines it (section 2.3 steps 3 and 4). NDT scores the
+      // filtered source too: the first filter's points serve both steps.
+      const auto kept = detail::planarity_filter(source, options);
       const RegistrationResult coarse =
-          detail::align_faster_gicp(source, target, options, /*refine=*/false);
+          detail::align_faster_gicp(source, target, kept, options, /*refine=*/false);
       RegistrationOptions fine_options = options;
       fine_options.T_target_source_guess = coarse.T_target_source;
-      result = detail::align_ndt(source, target, fine_options);
+      PointCloud filtered;
+      filtered.reserve(kept.size());
+      for (std::size_t i : kept) filtered.push_back(source.points()[i]);
+      result = detail::align_ndt(filtered, target, fine_options);
       result.iterations += coarse.iterations;
       break;
     }

@@ -53,7 +53,8 @@ void apply_floor(std::vector<char>& keep, const std::vector<std::size_t>& candid
   for (std::size_t k = 0; k < missing; ++k) keep[rejected[k]] = 1;
 }
 
-/// Filter 1: indices of the source points kept for matching.
+}  // namespace
+
 std::vector<std::size_t> planarity_filter(const PreparedCloud& source,
                                           const RegistrationOptions& options) {
   const auto& covs = source.covariances();
@@ -75,11 +76,13 @@ std::vector<std::size_t> planarity_filter(const PreparedCloud& source,
   return kept;
 }
 
+namespace {
+
 struct FasterGicpProblem {
   const PreparedCloud& source;
   const PreparedCloud& target;
   const RegistrationOptions& options;
-  std::vector<std::size_t> points;  // source indices kept by filter 1
+  const std::vector<std::size_t>& points;  // source indices kept by filter 1
   // Per kept point, refreshed by associate(): target match, residual metric, filter 2 decision.
   std::vector<std::size_t> match;
   std::vector<Mat3> metric;
@@ -142,9 +145,9 @@ struct FasterGicpProblem {
 }  // namespace
 
 RegistrationResult align_faster_gicp(const PreparedCloud& source, const PreparedCloud& target,
+                                     const std::vector<std::size_t>& kept,
                                      const RegistrationOptions& options, bool refine) {
-  FasterGicpProblem problem{source, target, options, planarity_filter(source, options),
-                            {},     {},     {},      {}};
+  FasterGicpProblem problem{source, target, options, kept, {}, {}, {}, {}};
   return gauss_newton(problem, problem.points.size(), options, /*filter=*/true, refine);
 }
 

@@ -92,10 +92,10 @@ Vec6 newton_direction(const LinearSystem& sys) {
 
 }  // namespace
 
-RegistrationResult align_ndt(const PreparedCloud& source, const PreparedCloud& target,
+RegistrationResult align_ndt(const PointCloud& source_points, const PreparedCloud& target,
                              const RegistrationOptions& options) {
   const NdtGrid grid(target.points(), options.ndt.resolution_m, options.ndt.min_points_per_cell);
-  const NdtObjective objective(source.points(), grid, options);
+  const NdtObjective objective(source_points, grid, options);
   constexpr double kMaxStepRad = 0.1;  // a rotation step beyond ~6 degrees leaves the basin
   constexpr double kArmijo = 1e-4;
   RegistrationResult result;

@@ -1,11 +1,14 @@
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <cmath>
 #include <limits>
 #include <random>
 
 #include "legofn/error.hpp"
 #include "legofn/registration/align.hpp"
+#include "legofn/registration/ndt_grid.hpp"
 
 namespace reg = legofn::registration;
 using legofn::PointCloud;
@@ -170,6 +173,36 @@ TEST(Registration, PreparedTargetReusedGivesSameResult) {
   EXPECT_EQ(direct.T_target_source.matrix(), reused.T_target_source.matrix());
   const reg::PreparedCloud no_covs(target, o, false);
   EXPECT_THROW(reg::align(prepared_source, no_covs, reg::Method::kGicp, o), legofn::InvalidInput);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(NdtGrid, CellsNeedFivePointsAndHoldTheirDistribution) {
+  // Cell [0,1)^3 gets 6 points on a tilted plane, cell [2,3)x[0,1)^2 only 4.
+  PointCloud points;
+  for (int i = 0; i < 6; ++i) {
+    const double u = 0.1 + 0.15 * i, v = 0.2 + 0.1 * (i % 3);
+    points.emplace_back(u, v, 0.5 + 0.2 * (u - 0.5));
+  }
+  for (int i = 0; i < 4; ++i) points.emplace_back(2.2 + 0.1 * i, 0.5, 0.5);
+  const reg::NdtGrid grid(points, 1.0, 5);
+  ASSERT_EQ(grid.size(), 1u);
+  const reg::NdtGrid::Cell* cells[7];
+  ASSERT_EQ(grid.lookup(Vec3(0.5, 0.5, 0.5), false, cells), 1);
+  EXPECT_EQ(grid.lookup(Vec3(2.5, 0.5, 0.5), false, cells), 0);
+  Vec3 mean = Vec3::Zero();
+  for (int i = 0; i < 6; ++i) mean += points[static_cast<std::size_t>(i)] / 6.0;
+  ASSERT_EQ(grid.lookup(Vec3(0.5, 0.5, 0.5), false, cells), 1);
+  EXPECT_LT((cells[0]->mean - mean).norm(), 1e-12);
+  // The plane's normal is the direction of largest inverse variance, bounded by the 1% floor.
+  const Vec3 normal = Vec3(-0.2, 0.0, 1.0).normalized();
+  Eigen::SelfAdjointEigenSolver<legofn::Mat3> eig(cells[0]->inverse_covariance);
+  EXPECT_GT(std::abs(eig.eigenvectors().col(2).dot(normal)), 0.999);
+  EXPECT_NEAR(eig.eigenvalues()(2) / eig.eigenvalues()(0), 100.0, 1e-6);
+  // With neighbours, a point in the empty cell next to the full one still sees it.
+  EXPECT_EQ(grid.lookup(Vec3(1.5, 0.5, 0.5), true, cells), 1);
 }
 
 }  // namespace

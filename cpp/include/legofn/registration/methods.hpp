@@ -1,5 +1,8 @@
 #pragma once
 
+#include <cstddef>
+#include <vector>
+
 #include "legofn/registration/prepared_cloud.hpp"
 #include "legofn/registration/result.hpp"
 
@@ -13,11 +16,19 @@ RegistrationResult align_plane_icp(const PreparedCloud& source, const PreparedCl
                                    const RegistrationOptions& options);
 RegistrationResult align_gicp(const PreparedCloud& source, const PreparedCloud& target,
                               const RegistrationOptions& options);
-/// refine: after the filtered iterations converge, iterate on every association (standalone
-/// faster_gicp); fn skips it because NDT refines the result.
+/// Faster_GICP's first filter (eq. 1-4): indices of the source points kept for matching.
+std::vector<std::size_t> planarity_filter(const PreparedCloud& source,
+                                          const RegistrationOptions& options);
+
+/// GICP on the source points kept by planarity_filter, with the residual filter (eq. 5).
+/// refine: once the filtered iterations converge, iterate on every association of the kept
+/// points (standalone faster_gicp); fn skips it because NDT refines the result.
 RegistrationResult align_faster_gicp(const PreparedCloud& source, const PreparedCloud& target,
+                                     const std::vector<std::size_t>& kept,
                                      const RegistrationOptions& options, bool refine);
-RegistrationResult align_ndt(const PreparedCloud& source, const PreparedCloud& target,
+
+/// NDT of source_points against the target's voxel distributions (eq. 6-9).
+RegistrationResult align_ndt(const PointCloud& source_points, const PreparedCloud& target,
                              const RegistrationOptions& options);
 
 }  // namespace legofn::registration::detail
