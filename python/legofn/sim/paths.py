@@ -41,22 +41,18 @@ def smooth(xy: np.ndarray, sigma_m: float, step_m: float = 0.05) -> np.ndarray:
 
 
 def add_weave(
-    xy: np.ndarray,
-    rng: np.random.Generator,
-    amplitude_m: float,
-    corr_m: float,
-    step_m: float = 0.05,
+    xy: np.ndarray, rng: np.random.Generator, amplitude_m: float, wavelength_m: float
 ) -> np.ndarray:
-    """Random smooth lateral offsets (frequent steering corrections, as in picking work)."""
+    """Smooth random lateral offsets (frequent steering corrections, as in picking work): a
+    sum of sinusoids of wavelengths around wavelength_m along the arc length, std amplitude_m."""
     if amplitude_m <= 0:
         return xy
-    n = len(xy)
-    k = int(2 * corr_m / step_m)
-    noise = rng.standard_normal(n + 2 * k)
-    w = np.exp(-0.5 * (np.arange(-k, k + 1) / (k / 2)) ** 2)
-    off = np.convolve(noise, w, mode="valid")[:n]
+    s = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))])
+    wl = wavelength_m * rng.uniform(0.6, 1.8, 6)
+    ph = rng.uniform(0, 2 * np.pi, 6)
+    off = np.sin(2 * np.pi * s[:, None] / wl[None] + ph[None]).sum(1)
     off *= amplitude_m / max(off.std(), 1e-9)
-    taper = np.minimum(1, np.minimum(np.arange(n), np.arange(n)[::-1]) * step_m / corr_m)
+    taper = np.minimum(1, np.minimum(s, s[-1] - s) / wavelength_m)
     t = np.gradient(xy, axis=0)
     t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-12)
     return xy + (taper * off)[:, None] * np.stack([-t[:, 1], t[:, 0]], 1)

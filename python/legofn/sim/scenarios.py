@@ -69,19 +69,19 @@ def _scene2() -> Plan:
 
 
 def _scene3() -> Plan:
-    b = Block(5, 30.0)
+    b = Block(5, 36.0)
     loop = [
         b.aisle(2, True),
         b.headland_turn(2, 3, True),
         b.aisle(3, False),
         b.headland_turn(3, 2, False),
     ]
-    path = join([*loop, *loop, b.aisle(2, True, x_to=8.0)])
+    path = join([*loop, *loop, b.aisle(2, True, x_to=14.0)])
     stops = [
         (s, d)
-        for s, d in zip(np.arange(15.0, 215.0, 40.0), [2.0, 5.0, 3.0, 4.0, 3.0], strict=False)
+        for s, d in zip(np.arange(20.0, 215.0, 45.0), [3.0, 5.0, 2.0, 4.0, 3.0], strict=False)
     ]
-    return Plan([b], path, 1.5, weave_m=0.12, stops=stops, people=3)
+    return Plan([b], path, 1.3, weave_m=0.15, stops=stops, people=3)
 
 
 def _farm() -> Plan:
@@ -183,7 +183,7 @@ def build(
 ) -> tuple[Scene, Trajectory, dict]:
     plan = SCENARIOS[name]()
     xy = smooth(plan.path_xy, 1.0)
-    xy = add_weave(xy, rng, plan.weave_m, 1.5)
+    xy = add_weave(xy, rng, plan.weave_m, 6.0)
     scene = orchard_scene(rng, plan, realism, xy)
     t, p, yaw = time_path(xy, plan.speed_mps, stops=plan.stops)
     traj = drive_on_ground(t, p, yaw, scene.ground, mount_height_m, rng, realism.vibration_rad)
