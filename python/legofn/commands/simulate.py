@@ -17,10 +17,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "simulate an orchard (or town) LiDAR sequence with exact ground truth",
         "legofn simulate --scenario demo --sensor rs16 --seed 0 --out sim/demo",
         description=(
-            "Simulates a spinning LiDAR driven through an orchard and writes a KITTI-style "
-            "folder: velodyne/*.bin, poses.txt, times.txt, labels/*.label (0 ground, 1 trunk, "
-            "2 canopy, 3 structure, 4 dynamic), point_times/*.bin, gnss.txt (TUM), "
-            "revisits.csv, boxes.json, meta.json. See docs/simulator.md."
+            "Simulates a spinning LiDAR driven through an orchard (or a town around a recorded\n"
+            "trajectory) and writes a KITTI-style folder: velodyne/*.bin, poses.txt, times.txt,\n"
+            "labels/*.label (0 ground, 1 trunk, 2 canopy, 3 structure, 4 dynamic),\n"
+            "point_times/*.bin, gnss.txt (TUM), revisits.csv, boxes.json, meta.json.\n"
+            "See docs/simulator.md."
         ),
     )
     p.add_argument(

@@ -99,6 +99,10 @@ def simulate(
         from legofn.sim import tracks
 
         scene, traj, info = tracks.build(scenario, trajectory, rng, realism, preset.mount_height_m)
+    elif scenario in ("orchard", "town"):
+        raise InputError(
+            None, f"scenario '{scenario}' is built around a recorded path: give --trajectory"
+        )
     elif scenario in scenarios.SCENARIOS:
         scene, traj, info = scenarios.build(scenario, rng, realism, preset.mount_height_m)
     else:
@@ -112,7 +116,7 @@ def simulate(
     T_world = traj.matrix(times)
     T_ref_world = invert_poses(T_world[0])
     scans, ptimes, labels, boxes = [], [], [], []
-    for k, t0 in zip(idx, times, strict=True):
+    for n, (k, t0) in enumerate(zip(idx, times, strict=True)):
         r_k = np.random.default_rng([seed, 1, int(k)])
         col_t = t0 + rays.column_time_s if realism.motion_distortion else np.full(rays.shape[1], t0)
         rot, pos = traj.pose(col_t)
@@ -130,7 +134,7 @@ def simulate(
         scans.append(np.column_stack([xyz, inten.T[ok]]).astype(np.float32))
         ptimes.append(np.broadcast_to(rays.column_time_s[:, None], ok.shape)[ok].astype(np.float32))
         labels.append(hits.label.T[ok].astype(np.uint32))
-        boxes.append(_boxes_in_frames(bx, T_ref_world, invert_poses(T_world[len(scans) - 1])))
+        boxes.append(_boxes_in_frames(bx, T_ref_world, invert_poses(T_world[n])))
     poses = T_ref_world @ T_world
     noise = np.random.default_rng([seed, 2]).normal(0, 1, (len(times), 3)) * np.array(
         [0.02, 0.02, 0.04]

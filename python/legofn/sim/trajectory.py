@@ -45,10 +45,6 @@ class Trajectory:
     def length_m(self) -> float:
         return float(np.linalg.norm(np.diff(self.positions, axis=0), axis=1).sum())
 
-    @property
-    def has_orientation(self) -> bool:
-        return True
-
 
 def drive_on_ground(
     times_s: np.ndarray,
