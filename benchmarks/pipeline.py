@@ -114,7 +114,10 @@ def bench(name: str, data: Path, methods: list[str], work: Path) -> list[dict]:
 
 
 def table(rows: list[dict]) -> str:
-    head = "| sequence | method | scans/s | x KISS-ICP | CPU % | peak RSS (MB) | ATE RMSE (m) | STD (m) | time last/first fifth |"
+    head = (
+        "| sequence | method | scans/s | x KISS-ICP | CPU % | peak RSS (MB) | ATE RMSE (m) "
+        "| STD (m) | time last/first fifth |"
+    )
     lines = [head, "|" + "---|" * 9]
     for seq in dict.fromkeys(r["sequence"] for r in rows):
         group = [r for r in rows if r["sequence"] == seq]
