@@ -24,8 +24,11 @@ struct RowPoint {
 /// Picks features in one row, following LeGO-LOAM's featureAssociation.
 class RowExtractor {
  public:
-  RowExtractor(const FeatureExtractionConfig& config, const PointCloud& points)
-      : cfg_(config), points_(points) {}
+  RowExtractor(const FeatureExtractionConfig& config, const PointCloud& points, int cols)
+      : cfg_(config),
+        points_(points),
+        tan_incidence_(std::tan(config.max_incidence_rad)),
+        column_rad_(2.0 * M_PI / cols) {}
 
   void run(const std::vector<RowPoint>& row, int row_index, ScanFeatures& out) {
     const int k = cfg_.half_window;
@@ -96,10 +99,11 @@ class RowExtractor {
         if (a.range_m - b.range_m > cfg_.occlusion_jump_m) mark(i - k, i);
         if (b.range_m - a.range_m > cfg_.occlusion_jump_m) mark(i + 1, i + 1 + k);
       }
-      const double r = a.range_m;
-      const double d_prev = std::abs(row[static_cast<std::size_t>(i - 1)].range_m - r);
-      const double d_next = std::abs(b.range_m - r);
-      if (d_prev > cfg_.parallel_beam_ratio * r && d_next > cfg_.parallel_beam_ratio * r)
+      // On a plane at incidence phi the range changes by r tan(phi) per radian of azimuth.
+      const auto& before = row[static_cast<std::size_t>(i - 1)];
+      const double per_col = tan_incidence_ * column_rad_ * a.range_m;
+      if (std::abs(before.range_m - a.range_m) > per_col * (a.col - before.col) &&
+          std::abs(b.range_m - a.range_m) > per_col * (b.col - a.col))
         picked_[static_cast<std::size_t>(i)] = 1;
     }
   }
@@ -153,6 +157,7 @@ class RowExtractor {
 
   const FeatureExtractionConfig& cfg_;
   const PointCloud& points_;
+  const double tan_incidence_, column_rad_;
   std::vector<double> curvature_;
   std::vector<char> picked_, edge_;
   std::vector<int> order_;
@@ -164,7 +169,7 @@ class RowExtractor {
 ScanFeatures extract_features(const RangeImage& image, const std::vector<int>& labels,
                               const PointCloud& points_out, const FeatureExtractionConfig& config) {
   ScanFeatures out;
-  RowExtractor extractor(config, points_out);
+  RowExtractor extractor(config, points_out, image.cols);
   std::vector<RowPoint> row;
   const int ground = static_cast<int>(Label::kGround);
   const int stride = std::max(config.ground_column_stride, 1);

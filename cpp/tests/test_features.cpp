@@ -91,7 +91,7 @@ TEST(Features, ParallelBeamPointsAreNotEdges) {
     });
   };
   FrontEndConfig without;
-  without.features.parallel_beam_ratio = 1e9;
+  without.features.max_incidence_rad = 1.57;
   without.features.occlusion_jump_m = 1e9;
   EXPECT_GT(grazing_edges(without), 0);
   EXPECT_EQ(grazing_edges({}), 0);

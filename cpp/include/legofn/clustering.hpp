@@ -9,7 +9,7 @@ namespace legofn {
 struct ClusteringConfig {
   /// Neighbouring pixels join one cluster when the angle between the beam and the line through
   /// both returns exceeds this (Bogoslavskyi & Stachniss; LeGO-LOAM: 60 deg).
-  double angle_threshold_rad = 1.0472;
+  double angle_threshold_rad = 0.1745;
   /// Smaller clusters are noise (leaves, grass) and are dropped (paper step 1: 30 points).
   int min_cluster_points = 30;
   /// LeGO-LOAM's exception: keep a smaller cluster of at least span_min_points points when it

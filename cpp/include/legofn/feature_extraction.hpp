@@ -25,9 +25,11 @@ struct FeatureExtractionConfig {
   /// smooth surface (a wall at a grazing angle split by the clustering angle) has no real edge
   /// there; its end points are not features.
   double min_cut_surface_m = 0.3;
-  /// Parallel beam: a point whose range differs from both neighbours by more than this fraction
-  /// of its range lies on a surface nearly parallel to the beam.
-  double parallel_beam_ratio = 0.02;
+  /// Parallel beam: a point whose range differs from both neighbours as much as on a surface
+  /// seen at more than this incidence lies on a surface nearly parallel to the beam (LOAM Fig.
+  /// 4a). LeGO-LOAM's fixed 2 % of the range is ~80 deg at 0.2 deg per column; curvature on such
+  /// a surface is large although it is smooth, so a corridor wall would yield false edges.
+  double max_incidence_rad = 1.2217;  // 70 deg
   /// Ground enters the feature rows on every n-th column only (LeGO-LOAM: 5), so the odometry is
   /// not swamped by ground points; ScanFeatures::ground keeps all of them.
   int ground_column_stride = 5;
