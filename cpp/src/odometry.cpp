@@ -103,8 +103,17 @@ StepResult solve_step(Pose& T, const Dofs& dofs, const Associate& associate,
                       const OdometryConfig& cfg) {
   StepResult out;
   double lambda = 1e-4;
+  std::vector<Match> matches;
+  int since_association = cfg.reassociate_every;
   for (out.iterations = 1; out.iterations <= cfg.max_iterations; ++out.iterations) {
-    const std::vector<Match> matches = associate(T);
+    // Searching correspondences dominates the cost; as LeGO-LOAM, refresh them every few
+    // iterations, and always before declaring convergence.
+    const bool fresh = since_association >= cfg.reassociate_every;
+    if (fresh) {
+      matches = associate(T);
+      since_association = 0;
+    }
+    ++since_association;
     out.matches = static_cast<int>(matches.size());
     Mat3 H, H_geometry;
     Vec3 g;
@@ -139,7 +148,8 @@ StepResult solve_step(Pose& T, const Dofs& dofs, const Associate& associate,
         lambda *= 10.0;
       }
     }
-    if (!accepted || converged) break;
+    if ((!accepted || converged) && fresh) break;
+    if (!accepted || converged) since_association = cfg.reassociate_every;
   }
   out.iterations = std::min(out.iterations, cfg.max_iterations);
   return out;

@@ -8,7 +8,8 @@
 namespace legofn {
 
 struct OdometryConfig {
-  int max_iterations = 25;  ///< per LM step (LeGO-LOAM: 25)
+  int max_iterations = 25;    ///< per LM step (LeGO-LOAM: 25)
+  int reassociate_every = 5;  ///< iterations between correspondence searches (LeGO-LOAM: 5)
   /// Targets farther than this from a query point are no correspondence (LOAM scan-to-scan: 5 m).
   double max_correspondence_distance_m = 5.0;
   /// The second (and third) target point is searched this many rows around the first one.
