@@ -102,3 +102,17 @@ TEST(Odometry, RejectsFeaturesWithoutRows) {
   Odometry odometry;
   EXPECT_THROW(odometry.update(f), InvalidInput);
 }
+
+// A blind sweep (sensor covered, all returns too close) must not break the chain.
+TEST(Odometry, EmptySweepIsDegenerateNotFatal) {
+  const SensorModel sensor = synth::uniform_sensor(16, -15, 15, 1800);
+  Odometry odometry;
+  odometry.update(sweep(synth::orchard_scene(), sensor, synth::make_pose(0, 0, 1.7, 0, 0, 0)));
+  Scan blind;
+  blind.points.assign(100, Vec3(0.1, 0, 0));
+  const ScanFeatures f = FrontEnd(sensor, {}).process(blind);
+  EXPECT_EQ(f.num_dropped_invalid, 100);
+  const OdometryResult r = odometry.update(f);
+  EXPECT_TRUE(r.degenerate);
+  EXPECT_TRUE(r.T_prev_curr.isApprox(Pose::Identity()));
+}
