@@ -11,7 +11,7 @@ import pytest
 from legofn.errors import InputError
 from legofn.sensors import load_preset
 from legofn.sim import raycast, scenarios, simulate, write_kitti
-from legofn.sim.geometry import invert_poses, make_poses, rot_z, transform_points
+from legofn.sim.geometry import invert_poses, make_poses, quat_to_matrix, rot_z, transform_points
 from legofn.sim.ground import Ground
 from legofn.sim.realism import Realism
 from legofn.sim.scene import (
@@ -26,7 +26,7 @@ from legofn.sim.scene import (
     Prims,
 )
 from legofn.sim.simulator import find_revisits
-from legofn.sim.trajectory import read_track, write_tum
+from legofn.sim.trajectory import gnss_to_tum, read_track, write_tum
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
 
@@ -232,6 +232,36 @@ def test_gnss_track_drives_a_fitted_orchard():
     lab = np.concatenate(seq.labels)
     assert (lab == TRUNK).sum() > 100 and (lab == CANOPY).sum() > 1000
     assert len(seq.scans[0]) > 10000
+
+
+def test_gnss_log_converts_to_tum(tmp_path):
+    src = DATA / "orchard-vlp16-mtls" / "GNSS_Track_data_sample.txt"
+    gnss_to_tum(src, tmp_path / "track.tum")
+    raw, tum = read_track(src), read_track(tmp_path / "track.tum")
+    assert tum.format == "tum" and len(tum.times_s) == len(raw.times_s)
+    # Headings come from the motion: the forward axis points along the travelled direction.
+    fwd = quat_to_matrix(tum.quats)[:, :2, 0]
+    step = np.diff(tum.positions[:, :2], axis=0)
+    moving = np.linalg.norm(step, axis=1) > 0.1
+    cos = np.sum(fwd[1:][moving] * step[moving], 1) / np.linalg.norm(step[moving], axis=1)
+    assert np.median(cos) > 0.95
+    # Re-based on the first (rotated) pose: distances from the start are kept (2 s smoothing).
+    d_tum = np.linalg.norm(tum.positions[:, :2], axis=1)
+    d_raw = np.linalg.norm(raw.positions[:, :2], axis=1)
+    assert np.abs(d_tum - d_raw).max() < 1.5
+
+
+def test_town_scene_along_a_tum_trajectory(tmp_path):
+    t = np.arange(0, 30, 0.1)
+    yaw = np.where(t < 15, 0.0, (t - 15) * 0.1)
+    xy = np.cumsum(np.stack([np.cos(yaw), np.sin(yaw)], 1) * 0.8, 0)
+    poses = make_poses(rot_z(yaw), np.column_stack([xy, np.full(len(t), 1.7)]))
+    write_tum(tmp_path / "drive.txt", t, poses)
+    seq = simulate("town", sensor="hdl32", frames=2, stride=100, trajectory=tmp_path / "drive.txt")
+    assert seq.scene.kind == "town" and len(seq.scene.boxes) > 10
+    lab = np.concatenate(seq.labels)
+    assert (lab == STRUCTURE).sum() > 2000 and (lab == GROUND).sum() > 2000
+    assert np.allclose(seq.poses[1, :2, 3], xy[100] - xy[0], atol=1e-6)
 
 
 def test_bad_inputs_raise_input_errors(tmp_path):

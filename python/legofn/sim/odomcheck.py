@@ -40,7 +40,9 @@ def relative_drift(est: np.ndarray, gt: np.ndarray, segment_m: float = 10.0) -> 
     return float(np.mean(errs)) if errs else float("nan")
 
 
-def run_kiss_icp(seq: Sequence, voxel_size_m: float = 0.5) -> dict[str, float]:
+def run_kiss_icp(
+    seq: Sequence, voxel_size_m: float = 0.5, progress: bool = False
+) -> dict[str, float]:
     try:
         from kiss_icp.config import load_config
         from kiss_icp.kiss_icp import KissICP
@@ -51,13 +53,16 @@ def run_kiss_icp(seq: Sequence, voxel_size_m: float = 0.5) -> dict[str, float]:
     cfg.data.min_range = 0.5
     cfg.data.deskew = True
     cfg.mapping.voxel_size = voxel_size_m
+    cfg.registration.max_num_threads = 1  # comparable timings on a shared machine
     odom = KissICP(cfg)
     period = seq.meta["scan_period_s"]
     est = []
     start = time.perf_counter()
-    for scan, pt in zip(seq.scans, seq.point_times, strict=True):
+    for k, (scan, pt) in enumerate(zip(seq.scans, seq.point_times, strict=True)):
         odom.register_frame(scan[:, :3].astype(np.float64), (pt / period).astype(np.float64))
         est.append(odom.last_pose.copy())
+        if progress and k % 100 == 0:
+            print(f"  scan {k}/{len(seq.scans)}", file=sys.stderr, flush=True)
     est = np.array(est)
     # KISS-ICP de-skews to the middle of each sweep: compare with the true mid-sweep poses.
     gt = seq.pose_at(seq.times + 0.5 * period)
@@ -73,13 +78,14 @@ def run_kiss_icp(seq: Sequence, voxel_size_m: float = 0.5) -> dict[str, float]:
 
 
 def main(argv: list[str]) -> int:
-    for name in argv or ["demo"]:
-        for label, kw in (("default", {}), ("off", {"realism": "off"})):
-            t = time.perf_counter()
-            seq = simulate(name, seed=0, **kw)
-            sim_s = time.perf_counter() - t
-            r = run_kiss_icp(seq)
-            print(name, label, f"sim {sim_s:.1f} s", {k: round(v, 3) for k, v in r.items()})
+    """Arguments: scenario names, optionally suffixed with :off for the ideal world."""
+    for arg in argv or ["demo", "demo:off"]:
+        name, _, mode = arg.partition(":")
+        t = time.process_time()
+        seq = simulate(name, seed=0, realism=mode or "default")
+        sim_s = time.process_time() - t
+        r = run_kiss_icp(seq, progress=True)
+        print(arg, f"sim {sim_s:.1f} s CPU", {k: round(v, 3) for k, v in r.items()}, flush=True)
     return 0
 
 
