@@ -36,7 +36,7 @@ struct NdtOptions {
   double outlier_ratio = 0.55;     ///< mixes a uniform outlier term into the score (d1, d2)
   double max_step_m = 0.5;         ///< Newton steps longer than this are shortened first
   int max_line_search_steps = 10;  ///< halvings of the step before giving up
-  bool neighbor_cells = true;      ///< score each point against its 7 nearest cells, not 1
+  bool neighbor_cells = false;     ///< also score against the 6 face neighbours (7x the work)
 };
 
 /// Options shared by every method; method-specific knobs have their own structs.

@@ -1,0 +1,17 @@
+# PCL peers for benchmarks/registration.py (built by that script only, not by the project).
+# PCL's own CMake config drags in VTK (and MPI); NDT and GICP need only these libraries.
+cmake_minimum_required(VERSION 3.16)
+project(legofn_pcl_bench CXX)
+set(CMAKE_CXX_STANDARD 17)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_path(PCL_INCLUDE_DIR pcl/registration/ndt.h PATH_SUFFIXES pcl-1.15 pcl-1.14 pcl-1.13 pcl-1.12)
+foreach(lib pcl_common pcl_filters pcl_registration pcl_search pcl_kdtree pcl_features)
+  find_library(${lib}_LIB ${lib} REQUIRED)
+  list(APPEND PCL_LIBS ${${lib}_LIB})
+endforeach()
+add_executable(pcl_bench pcl_bench.cpp)
+target_include_directories(pcl_bench PRIVATE ${PCL_INCLUDE_DIR})
+target_link_libraries(pcl_bench PRIVATE ${PCL_LIBS} Eigen3::Eigen)

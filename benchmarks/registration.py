@@ -1,0 +1,304 @@
+"""Registration benchmark: legofn against small_gicp, Open3D and PCL on the same pairs.
+
+    .venv/bin/python benchmarks/registration.py [--repeats 3] [--markdown]
+
+Every method gets the same raw clouds, the same 0.25 m downsampling (timed: each call starts
+from raw points), the same 1 m correspondence gate, 64 iterations at most, the same
+convergence thresholds and 20 neighbours for covariances, and a start perturbed by 0.5 m and
+5 degrees. Each thread count runs in its own process with OMP_NUM_THREADS set, so libraries
+that only read it (Open3D) use the same count. Installs its peers itself: small_gicp and open3d
+with pip into this interpreter, PCL with apt (libpcl-dev) plus the small program in
+benchmarks/pcl, built into build/bench-pcl.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / ".." / "shared" / "data"
+PCL_BUILD = ROOT / "build" / "bench-pcl"
+VOXEL_M, MAX_CORR_M, MAX_IT, NEIGHBORS, EPS = 0.25, 1.0, 64, 20, 1e-4
+NDT_RESOLUTION_M = 1.0
+
+Pair = tuple[np.ndarray, np.ndarray, np.ndarray]  # source, target, T_target_source
+
+
+def ensure_python_peers() -> None:
+    missing = []
+    for module, package in (("small_gicp", "small_gicp"), ("open3d", "open3d")):
+        try:
+            __import__(module)
+        except ImportError:
+            missing.append(package)
+    if missing:
+        print(f"installing {' '.join(missing)} with pip", file=sys.stderr)
+        subprocess.run([sys.executable, "-m", "pip", "install", "-q", *missing], check=True)
+
+
+def ensure_pcl_bench() -> Path | None:
+    exe = PCL_BUILD / "pcl_bench"
+    if exe.exists():
+        return exe
+    if not Path("/usr/include/pcl-1.13").exists() and not list(Path("/usr/include").glob("pcl-*")):
+        sudo = [] if os.geteuid() == 0 else ["sudo"]
+        print("installing libpcl-dev with apt", file=sys.stderr)
+        env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+        apt = [*sudo, "apt-get", "install", "-y", "-qq", "--no-install-recommends", "libpcl-dev"]
+        if subprocess.run(apt, env=env).returncode != 0:
+            print("PCL unavailable: apt-get install libpcl-dev failed", file=sys.stderr)
+            return None
+    src = ROOT / "benchmarks" / "pcl"
+    subprocess.run(["cmake", "-S", src, "-B", PCL_BUILD, "-DCMAKE_BUILD_TYPE=Release"], check=True)
+    subprocess.run(["cmake", "--build", PCL_BUILD, "-j", "2"], check=True)
+    return exe
+
+
+def kitti_pairs() -> dict[str, Pair]:
+    kitti = DATA / "kitti00-scancontext"
+    calib = dict(line.split(":", 1) for line in (kitti / "calib.txt").read_text().splitlines())
+    Tr = np.vstack([np.array(calib["Tr"].split(), dtype=float).reshape(3, 4), [0, 0, 0, 1]])
+    gt = np.loadtxt(DATA / "kitti-odometry-gt-poses" / "00.txt")
+
+    def lidar_pose(frame: int) -> np.ndarray:
+        P = np.vstack([gt[frame].reshape(3, 4), [0, 0, 0, 1]])
+        return np.linalg.inv(Tr) @ P @ Tr
+
+    def scan(frame: int) -> np.ndarray:
+        raw = np.fromfile(kitti / f"{frame:06d}.bin", dtype=np.float32).reshape(-1, 4)
+        return raw[:, :3].astype(np.float64)
+
+    return {
+        f"kitti00 {a}-{b}": (scan(b), scan(a), np.linalg.inv(lidar_pose(a)) @ lidar_pose(b))
+        for a, b in ((94, 95), (198, 199))
+    }
+
+
+def av2_pair() -> dict[str, Pair]:
+    import pyarrow.feather as feather
+
+    folder = DATA / "av2-lidar-pair"
+    stamps = sorted(int(p.stem) for p in folder.glob("3*.feather"))
+    clouds = []
+    for s in stamps:
+        t = feather.read_table(folder / f"{s}.feather")
+        clouds.append(np.column_stack([t.column(c).to_numpy() for c in "xyz"]).astype(float))
+    table = feather.read_table(folder / "city_SE3_egovehicle.feather")
+    col = {name: table.column(name).to_numpy() for name in table.column_names}
+
+    def pose(stamp: int) -> np.ndarray:
+        (row,) = np.flatnonzero(col["timestamp_ns"] == stamp)
+        T = np.eye(4)
+        T[:3, :3] = Rotation.from_quat([col[k][row] for k in ("qx", "qy", "qz", "qw")]).as_matrix()
+        T[:3, 3] = [col[k][row] for k in ("tx_m", "ty_m", "tz_m")]
+        return T
+
+    return {"av2": (clouds[1], clouds[0], np.linalg.inv(pose(stamps[0])) @ pose(stamps[1]))}
+
+
+def sim_pairs(max_pairs: int = 2) -> dict[str, Pair]:
+    """Orchard loop pairs from legofn.sim: two scans of the same place >= 30 s apart (the
+    simulator's revisits), de-skewed (no motion distortion) so that the ground truth is exact."""
+    try:
+        from legofn.sim import simulate
+    except ImportError:
+        print("legofn.sim not available: orchard pairs skipped", file=sys.stderr)
+        return {}
+    seq = simulate("demo", sensor="rs16", seed=0, stride=5, motion_distortion=False)
+    pairs = {}
+    step = max(1, len(seq.revisits) // max_pairs)
+    for i, j in seq.revisits[::step][:max_pairs]:
+        T = np.linalg.inv(seq.poses[i]) @ seq.poses[j]
+        src, tgt = (seq.scans[k][:, :3].astype(np.float64) for k in (j, i))
+        gap_s = seq.times[j] - seq.times[i]
+        pairs[f"orchard {i}-{j} ({gap_s:.0f} s)"] = (src, tgt, T)
+    return pairs
+
+
+def perturbed(T: np.ndarray, seed: int, meters: float = 0.5, degrees: float = 5.0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    axis, direction = rng.normal(size=3), rng.normal(size=3)
+    E = np.eye(4)
+    E[:3, :3] = Rotation.from_rotvec(np.radians(degrees) * axis / np.linalg.norm(axis)).as_matrix()
+    E[:3, 3] = meters * direction / np.linalg.norm(direction)
+    return T @ E
+
+
+def errors(T: np.ndarray, T_true: np.ndarray) -> tuple[float, float]:
+    D = np.linalg.inv(T_true) @ T
+    return float(np.linalg.norm(D[:3, 3])), float(
+        np.degrees(np.linalg.norm(Rotation.from_matrix(D[:3, :3]).as_rotvec()))
+    )
+
+
+Runner = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+
+def legofn_runner(method: str, threads: int) -> Runner:
+    from legofn.registration import align
+
+    def run(src: np.ndarray, tgt: np.ndarray, init: np.ndarray) -> np.ndarray:
+        return align(
+            src, tgt, method=method, init=init, num_threads=threads,
+            downsampling_resolution=VOXEL_M, max_correspondence_distance=MAX_CORR_M,
+            max_iterations=MAX_IT, num_neighbors=NEIGHBORS, translation_eps_m=EPS,
+            rotation_eps_rad=EPS, resolution_m=NDT_RESOLUTION_M,
+        ).T_target_source  # fmt: skip
+
+    return run
+
+
+def small_gicp_runner(kind: str, threads: int) -> Runner:
+    import small_gicp
+
+    def run(src: np.ndarray, tgt: np.ndarray, init: np.ndarray) -> np.ndarray:
+        s, _ = small_gicp.preprocess_points(src, VOXEL_M, NEIGHBORS, threads)
+        t, tree = small_gicp.preprocess_points(tgt, VOXEL_M, NEIGHBORS, threads)
+        if kind == "VGICP":
+            t, tree = small_gicp.GaussianVoxelMap(NDT_RESOLUTION_M), None
+            t.insert(small_gicp.preprocess_points(tgt, VOXEL_M, NEIGHBORS, threads)[0])
+        r = small_gicp.align(
+            t, s, tree, init, registration_type=kind, max_correspondence_distance=MAX_CORR_M,
+            num_threads=threads, max_iterations=MAX_IT, rotation_epsilon=EPS,
+            translation_epsilon=EPS,
+        )  # fmt: skip
+        return r.T_target_source
+
+    return run
+
+
+def open3d_runner(kind: str) -> Runner:
+    import open3d as o3d
+
+    reg = o3d.pipelines.registration
+
+    def cloud(points: np.ndarray):
+        pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+        return pc.voxel_down_sample(VOXEL_M)
+
+    def run(src: np.ndarray, tgt: np.ndarray, init: np.ndarray) -> np.ndarray:
+        s, t = cloud(src), cloud(tgt)
+        knn = o3d.geometry.KDTreeSearchParamKNN(NEIGHBORS)
+        criteria = reg.ICPConvergenceCriteria(1e-6, 1e-6, MAX_IT)
+        if kind == "GICP":
+            s.estimate_covariances(knn)
+            t.estimate_covariances(knn)
+            estimation = reg.TransformationEstimationForGeneralizedICP()
+            r = reg.registration_generalized_icp(s, t, MAX_CORR_M, init, estimation, criteria)
+        else:
+            t.estimate_normals(knn)
+            estimation = reg.TransformationEstimationPointToPlane()
+            r = reg.registration_icp(s, t, MAX_CORR_M, init, estimation, criteria)
+        return np.asarray(r.transformation)
+
+    return run
+
+
+def pcl_runner(exe: Path, kind: str, workdir: Path) -> Callable[..., tuple[np.ndarray, float]]:
+    def run(src: np.ndarray, tgt: np.ndarray, init: np.ndarray) -> tuple[np.ndarray, float]:
+        paths = [workdir / "source.f32", workdir / "target.f32", workdir / "init.txt"]
+        src.astype(np.float32).tofile(paths[0])
+        tgt.astype(np.float32).tofile(paths[1])
+        np.savetxt(paths[2], init)
+        args = [str(exe), kind, *map(str, paths), str(VOXEL_M), str(NDT_RESOLUTION_M)]
+        out = subprocess.run([*args, str(MAX_CORR_M)], capture_output=True, text=True, check=True)
+        values = out.stdout.split()
+        return np.array(values[2:], dtype=float).reshape(4, 4), float(values[0]) / 1000.0
+
+    return run
+
+
+def measure(threads: int, repeats: int) -> list[dict]:
+    """Runs in a child process with OMP_NUM_THREADS = threads; returns one row per run."""
+    pairs = {**kitti_pairs(), **av2_pair(), **sim_pairs()}
+    runners: dict[str, Callable] = {
+        f"legofn {m}": legofn_runner(m, threads) for m in ("gicp", "faster_gicp", "ndt", "fn")
+    }
+    runners |= {f"small_gicp {k}": small_gicp_runner(k, threads) for k in ("GICP", "VGICP")}
+    runners |= {"open3d GICP": open3d_runner("GICP"), "open3d point2plane": open3d_runner("P2L")}
+    exe = PCL_BUILD / "pcl_bench"
+    tmp = Path(tempfile.mkdtemp())
+    if exe.exists() and threads == 1:  # PCL's NDT and GICP are single-threaded
+        runners |= {f"pcl {k.upper()}": pcl_runner(exe, k, tmp) for k in ("ndt", "gicp")}
+    rows = []
+    for index, (pair, (src, tgt, T_true)) in enumerate(pairs.items()):
+        init = perturbed(T_true, seed=index)
+        for name, runner in runners.items():
+            times, T = [], np.eye(4)
+            for _ in range(1 if name.startswith("pcl") else repeats):  # PCL takes seconds
+                start = time.perf_counter()
+                out = runner(src, tgt, init)
+                elapsed = time.perf_counter() - start
+                T, elapsed = out if isinstance(out, tuple) else (out, elapsed)
+                times.append(elapsed)
+            t_err, r_err = errors(T, T_true)
+            rows.append({"pair": pair, "method": name, "threads": threads,
+                         "time_ms": 1000 * float(np.median(times)),
+                         "t_err_cm": 100 * t_err, "r_err_deg": r_err})  # fmt: skip
+    shutil.rmtree(tmp)
+    return rows
+
+
+def table(rows: list[dict], markdown: bool) -> str:
+    base = {
+        (r["pair"], r["threads"]): r["time_ms"] for r in rows if r["method"] == "small_gicp GICP"
+    }
+    head = ["pair", "threads", "method", "time ms", "x small_gicp", "t err cm", "r err deg"]
+    lines = []
+    for r in rows:
+        ratio = r["time_ms"] / base[(r["pair"], r["threads"])]
+        lines.append([r["pair"], str(r["threads"]), r["method"], f"{r['time_ms']:.1f}",
+                      f"{ratio:.2f}", f"{r['t_err_cm']:.2f}", f"{r['r_err_deg']:.3f}"])  # fmt: skip
+    if markdown:
+        out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        return "\n".join(out + ["| " + " | ".join(line) + " |" for line in lines])
+    widths = [max(len(x) for x in col) for col in zip(head, *lines, strict=True)]
+    fmt = "  ".join(f"{{:<{w}}}" for w in widths)
+    return "\n".join(fmt.format(*line) for line in [head, *lines])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--markdown", action="store_true", help="print a Markdown table")
+    parser.add_argument("--child-threads", type=int, help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child_threads:
+        print(json.dumps(measure(args.child_threads, args.repeats)))
+        return
+    ensure_python_peers()
+    if ensure_pcl_bench() is None:
+        print("PCL rows skipped", file=sys.stderr)
+    rows = []
+    for threads in (1, 2):
+        env = dict(os.environ, OMP_NUM_THREADS=str(threads))
+        cmd = [sys.executable, __file__, "--child-threads", str(threads), "--repeats"]
+        out = subprocess.run([*cmd, str(args.repeats)], env=env, capture_output=True, text=True)
+        if out.returncode != 0:
+            sys.exit(out.stderr)
+        rows += json.loads(out.stdout.strip().splitlines()[-1])
+    when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    cpu = platform.machine()
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        names = [x for x in cpuinfo.read_text().splitlines() if x.startswith("model name")]
+        cpu = names[0].split(":", 1)[1].strip() if names else cpu
+    print(f"# {platform.node()} {cpu}, {os.cpu_count()} cpus, {when}")
+    print(table(rows, args.markdown))
+
+
+if __name__ == "__main__":
+    main()
