@@ -167,15 +167,15 @@ def small_gicp_runner(kind: str, threads: int) -> Runner:
     def run(src: np.ndarray, tgt: np.ndarray, init: np.ndarray) -> np.ndarray:
         s, _ = small_gicp.preprocess_points(src, VOXEL_M, NEIGHBORS, threads)
         t, tree = small_gicp.preprocess_points(tgt, VOXEL_M, NEIGHBORS, threads)
-        if kind == "VGICP":
-            t, tree = small_gicp.GaussianVoxelMap(NDT_RESOLUTION_M), None
-            t.insert(small_gicp.preprocess_points(tgt, VOXEL_M, NEIGHBORS, threads)[0])
-        r = small_gicp.align(
-            t, s, tree, init, registration_type=kind, max_correspondence_distance=MAX_CORR_M,
-            num_threads=threads, max_iterations=MAX_IT, rotation_epsilon=EPS,
-            translation_epsilon=EPS,
+        common = dict(
+            max_correspondence_distance=MAX_CORR_M, num_threads=threads,
+            max_iterations=MAX_IT, rotation_epsilon=EPS, translation_epsilon=EPS,
         )  # fmt: skip
-        return r.T_target_source
+        if kind == "VGICP":
+            voxels = small_gicp.GaussianVoxelMap(NDT_RESOLUTION_M)
+            voxels.insert(t)
+            return small_gicp.align(voxels, s, init, **common).T_target_source
+        return small_gicp.align(t, s, tree, init, registration_type=kind, **common).T_target_source
 
     return run
 
