@@ -185,7 +185,7 @@ def cast(
     """Casts every beam of one sweep; origins (cols, 3) and rotations (cols, 3, 3) are the
     sensor pose at each column's firing time (equal for all columns without motion distortion).
 
-    backend "cpp" (the default when legofn._core provides it) is about 20x faster than the
+    backend "cpp" (the default when legofn._core provides it) is about 5x faster than the
     numpy reference "numpy"; both are exact, only the random leaf depths differ."""
     if backend == "cpp" or (backend == "auto" and _core_cast is not None):
         return _cast_cpp(prims, ground, sensor, origins, rotations, rng, porous)
