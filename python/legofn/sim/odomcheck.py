@@ -12,6 +12,7 @@ import time
 import numpy as np
 
 from legofn.errors import InputError
+from legofn.sim.scene import GROUND
 from legofn.sim.simulator import Sequence, simulate
 
 
@@ -41,8 +42,9 @@ def relative_drift(est: np.ndarray, gt: np.ndarray, segment_m: float = 10.0) -> 
 
 
 def run_kiss_icp(
-    seq: Sequence, voxel_size_m: float = 0.5, progress: bool = False
+    seq: Sequence, voxel_size_m: float = 0.5, progress: bool = False, drop_ground: bool = False
 ) -> dict[str, float]:
+    """KISS-ICP on the sequence; drop_ground feeds it the non-ground points only (by label)."""
     try:
         from kiss_icp.config import load_config
         from kiss_icp.kiss_icp import KissICP
@@ -58,8 +60,10 @@ def run_kiss_icp(
     period = seq.meta["scan_period_s"]
     est = []
     start = time.perf_counter()
-    for k, (scan, pt) in enumerate(zip(seq.scans, seq.point_times, strict=True)):
-        odom.register_frame(scan[:, :3].astype(np.float64), (pt / period).astype(np.float64))
+    for k, (scan, pt, lab) in enumerate(zip(seq.scans, seq.point_times, seq.labels, strict=True)):
+        keep = lab != GROUND if drop_ground else slice(None)
+        xyz, t = scan[keep, :3].astype(np.float64), (pt[keep] / period).astype(np.float64)
+        odom.register_frame(xyz, t)
         est.append(odom.last_pose.copy())
         if progress and k % 100 == 0:
             print(f"  scan {k}/{len(seq.scans)}", file=sys.stderr, flush=True)
@@ -78,13 +82,14 @@ def run_kiss_icp(
 
 
 def main(argv: list[str]) -> int:
-    """Arguments: scenario names, optionally suffixed with :off for the ideal world."""
+    """Arguments: SCENARIO[:default|off][:noground], e.g. demo demo:off demo:default:noground."""
     for arg in argv or ["demo", "demo:off"]:
-        name, _, mode = arg.partition(":")
+        name, *opts = arg.split(":")
+        mode = next((o for o in opts if o in ("default", "off")), "default")
         t = time.process_time()
-        seq = simulate(name, seed=0, realism=mode or "default")
+        seq = simulate(name, seed=0, realism=mode)
         sim_s = time.process_time() - t
-        r = run_kiss_icp(seq, progress=True)
+        r = run_kiss_icp(seq, progress=True, drop_ground="noground" in opts)
         print(arg, f"sim {sim_s:.1f} s CPU", {k: round(v, 3) for k, v in r.items()}, flush=True)
     return 0
 
