@@ -1,0 +1,46 @@
+#pragma once
+
+#include <vector>
+
+#include "legofn/features.hpp"
+#include "legofn/types.hpp"
+
+namespace legofn {
+
+/// When a scan becomes a keyframe and how much of it is kept (design stage 6).
+struct KeyframeConfig {
+  double distance_m = 1.0;    ///< travelled since the last keyframe
+  double angle_rad = 0.2;     ///< or turned since the last keyframe
+  double edge_voxel_m = 0.2;  ///< edge cloud downsampling (LeGO-LOAM's corner leaf size)
+  double surf_voxel_m = 0.4;  ///< planar cloud downsampling (LeGO-LOAM's surface leaf size)
+  double loop_voxel_m = 0.4;  ///< segmented cloud kept for loop registration; <= 0: not kept
+};
+
+/// A scan kept for the map and loop closure. Clouds are downsampled, in the keyframe's LiDAR
+/// frame, so that correcting T_world_lidar moves them without touching the points.
+struct Keyframe {
+  int scan_index = 0;  ///< index of the input scan it was made from
+  double timestamp_s = 0.0;
+  Pose T_world_lidar = Pose::Identity();  ///< latest optimised estimate
+  PointCloud edge;
+  PointCloud surf;
+  PointCloud loop_cloud;  ///< ground + clusters, for loop registration
+};
+
+/// True when the motion since the last keyframe exceeds the distance or angle threshold.
+bool is_new_keyframe(const Pose& T_keyframe_lidar, const KeyframeConfig& config);
+
+/// The downsampled clouds a scan contributes to the map (edge_less_sharp, planar_less_flat) and
+/// to loop registration (segmented).
+Keyframe make_keyframe(const ScanFeatures& features, int scan_index, double timestamp_s,
+                       const Pose& T_world_lidar, const KeyframeConfig& config);
+
+/// Which of a keyframe's clouds to merge.
+enum class KeyframeCloud { kEdge, kSurf, kLoop, kAll };
+
+/// Merges keyframes [first, last] (clamped to the valid range) into the frame `T_frame_world`
+/// maps world points to, then voxel-downsamples (voxel_m <= 0: no downsampling).
+PointCloud merge_keyframes(const std::vector<Keyframe>& keyframes, int first, int last,
+                           KeyframeCloud which, const Pose& T_frame_world, double voxel_m);
+
+}  // namespace legofn

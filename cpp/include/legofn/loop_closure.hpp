@@ -1,0 +1,76 @@
+#pragma once
+
+#include <cstddef>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "legofn/keyframes.hpp"
+#include "legofn/registration/result.hpp"
+
+namespace legofn {
+
+/// Loop closure (design stages 8-9). Defaults follow LeGO-LOAM: 7 m radius, 30 s gap, +-25
+/// keyframes of target, ICP fitness score under 0.3 m^2.
+struct LoopConfig {
+  std::string method = "icp";     ///< "none" or a registration method: "icp", "gicp", "fn", ...
+  double search_radius_m = 7.0;   ///< candidates: the nearest older keyframe within this
+  double time_gap_s = 30.0;       ///< candidates must be at least this much older than the query
+  double min_interval_s = 1.0;    ///< between attempts (LeGO-LOAM runs loop closure at 1 Hz)
+  int target_half_window = 25;    ///< target = keyframes [match - w, match + w] merged
+  double target_voxel_m = 0.4;    ///< downsampling of the merged target
+  double fitness_gate_m2 = 0.3;   ///< accept when fitness (mean sq. inlier distance) is below
+  double min_inlier_ratio = 0.3;  ///< and at least this fraction of the source has a match
+  double max_correspondence_distance_m = 2.0;
+  int max_iterations = 64;
+  /// Loop factor information: the registration's Hessian when true (and positive definite),
+  /// else isotropic with the fitness as variance, as LeGO-LOAM does.
+  bool use_registration_information = true;
+};
+
+/// One loop candidate that was registered, accepted or not (every one is reported).
+struct LoopEvent {
+  int query_scan = 0;  ///< input scan index of the current keyframe
+  int match_scan = 0;  ///< input scan index of the matched older keyframe
+  std::string method;
+  double fitness = 0.0;
+  std::size_t inliers = 0;
+  bool accepted = false;
+  std::string reason;  ///< why it was accepted or rejected
+  double time_ms = 0.0;
+};
+
+/// What an accepted loop adds to the pose graph.
+struct LoopConstraint {
+  int query_keyframe = 0;
+  int match_keyframe = 0;
+  Pose T_match_query = Pose::Identity();
+  Mat6 information = Mat6::Identity();
+};
+
+struct LoopAttempt {
+  LoopEvent event;
+  std::optional<LoopConstraint> constraint;  ///< set when accepted
+};
+
+/// Registers source onto target: registration::align bound to a method, or a test double.
+using RegisterFn = std::function<registration::RegistrationResult(
+    const PointCloud& source, const PointCloud& target, const registration::RegistrationOptions&)>;
+
+class LoopCloser {
+ public:
+  LoopCloser(const LoopConfig& config, RegisterFn register_fn);
+
+  /// Looks for a loop from keyframe `query` (normally the newest): candidate search, target
+  /// sub-map, registration from the current estimate, fitness gate. No attempt (nullopt) when
+  /// there is no candidate or the last attempt was under min_interval_s ago.
+  std::optional<LoopAttempt> try_close(const std::vector<Keyframe>& keyframes, int query);
+
+ private:
+  LoopConfig config_;
+  RegisterFn register_;
+  std::optional<double> last_attempt_s_;
+};
+
+}  // namespace legofn

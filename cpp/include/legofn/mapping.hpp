@@ -1,0 +1,68 @@
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "legofn/kdtree.hpp"
+#include "legofn/keyframes.hpp"
+#include "legofn/types.hpp"
+
+namespace legofn {
+
+/// Scan-to-sub-map mapping (design stage 6, LOAM's mapping step as LeGO-LOAM runs it).
+struct MappingConfig {
+  KeyframeConfig keyframes;
+  int submap_keyframes = 50;  ///< the sub-map is the latest N keyframes: bounded, whatever the map
+  int max_iterations = 10;
+  int num_neighbors = 5;                 ///< per feature point, as in LOAM
+  double max_neighbor_distance_m = 1.0;  ///< farthest of the neighbours, else no match
+  double max_plane_residual_m = 0.2;     ///< every neighbour this close to the fitted plane
+  double edge_linearity = 3.0;           ///< neighbours form a line when l0 > ratio * l1
+  double huber_delta_m = 0.1;            ///< residuals beyond this are down-weighted
+  double degeneracy_eigenvalue = 100.0;  ///< LOAM: directions of J^T J below this are frozen
+  double lm_damping = 1e-3;              ///< Levenberg-Marquardt lambda, relative to diag(H)
+  double convergence_translation_m = 5e-4;
+  double convergence_rotation_rad = 1e-4;
+  int min_correspondences = 30;  ///< fewer matches: the guess is kept
+};
+
+/// The features of the sub-map in the world frame with their KD-trees, rebuilt when a keyframe
+/// is added or the keyframe poses are corrected.
+class SubMap {
+ public:
+  SubMap() = default;
+  SubMap(PointCloud edge_world, PointCloud surf_world);
+  SubMap(const SubMap&) = delete;
+  SubMap& operator=(const SubMap&) = delete;
+
+  /// The latest config.submap_keyframes keyframes, downsampled like the keyframes themselves.
+  static std::unique_ptr<SubMap> from_keyframes(const std::vector<Keyframe>& keyframes,
+                                                const MappingConfig& config);
+
+  const PointCloud& edge() const { return edge_; }
+  const PointCloud& surf() const { return surf_; }
+  const KdTree& edge_tree() const { return *edge_tree_; }
+  const KdTree& surf_tree() const { return *surf_tree_; }
+
+ private:
+  PointCloud edge_, surf_;
+  std::unique_ptr<KdTree> edge_tree_, surf_tree_;  // refer to edge_ and surf_
+};
+
+struct MappingResult {
+  Pose T_world_lidar = Pose::Identity();
+  bool matched = false;     ///< false: too few correspondences, T_world_lidar is the guess
+  bool degenerate = false;  ///< some direction was frozen by the eigenvalue test
+  int iterations = 0;
+  int num_edge_matches = 0;
+  int num_surf_matches = 0;
+  Vec6 eigenvalues = Vec6::Zero();  ///< of J^T J at the first iteration, ascending
+};
+
+/// Refines T_world_lidar by Levenberg-Marquardt on point-to-line (edge) and point-to-plane
+/// (surf) distances against the sub-map. Correspondences are re-found every iteration.
+MappingResult match_scan_to_map(const PointCloud& edge_lidar, const PointCloud& surf_lidar,
+                                const SubMap& submap, const Pose& T_world_lidar_guess,
+                                const MappingConfig& config);
+
+}  // namespace legofn

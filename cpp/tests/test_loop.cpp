@@ -1,0 +1,133 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "legofn/error.hpp"
+#include "legofn/loop_closure.hpp"
+#include "legofn/loop_detection.hpp"
+
+namespace legofn {
+namespace {
+
+/// One keyframe per metre (and per second) around a circle of the given radius, then one more
+/// lap's start: the robot revisits keyframe 0 at the end.
+std::vector<Keyframe> circle_keyframes(double radius_m, int count) {
+  std::vector<Keyframe> kfs(static_cast<size_t>(count));
+  for (int i = 0; i < count; ++i) {
+    const double a = i / radius_m;  // 1 m of arc per keyframe
+    kfs[i].scan_index = 10 * i;
+    kfs[i].timestamp_s = i;
+    kfs[i].T_world_lidar.linear() =
+        Eigen::AngleAxisd(a + M_PI / 2, Vec3::UnitZ()).toRotationMatrix();
+    kfs[i].T_world_lidar.translation() = Vec3(radius_m * std::cos(a), radius_m * std::sin(a), 0);
+  }
+  return kfs;
+}
+
+TEST(LoopDetection, FindsTheRevisitNotTheRecentNeighbour) {
+  const double r = 20.0;
+  const int lap = static_cast<int>(std::round(2 * M_PI * r));  // keyframes per lap
+  auto kfs = circle_keyframes(r, lap + 3);
+  // Drift: the revisit is estimated 2.5 m off, still within the 7 m radius.
+  for (int i = lap; i < lap + 3; ++i) kfs[i].T_world_lidar.translation() += Vec3(0, 2.5, 0);
+  const auto match = find_loop_candidate(kfs, lap + 2, 7.0, 30.0);
+  ASSERT_TRUE(match.has_value());
+  EXPECT_LE(*match, 5);  // the first lap, not keyframes lap, lap + 1 one metre away
+  EXPECT_GE(*match, 0);
+}
+
+TEST(LoopDetection, NoCandidateBeforeTheTimeGapOrOutsideTheRadius) {
+  const auto kfs = circle_keyframes(20.0, 40);  // less than a lap: nothing old is near
+  EXPECT_FALSE(find_loop_candidate(kfs, 39, 7.0, 30.0).has_value());
+  EXPECT_FALSE(find_loop_candidate(kfs, 5, 7.0, 30.0).has_value());  // all within the time gap
+  EXPECT_THROW(find_loop_candidate(kfs, 40, 7.0, 30.0), InvalidInput);
+}
+
+/// Random structure; each keyframe sees the points within 15 m, in its own (true) frame.
+struct World {
+  PointCloud points;
+  std::vector<Pose> truth;
+};
+
+std::vector<Keyframe> observed_keyframes(const World& w) {
+  std::vector<Keyframe> kfs(w.truth.size());
+  for (size_t i = 0; i < w.truth.size(); ++i) {
+    kfs[i].scan_index = static_cast<int>(i);
+    kfs[i].timestamp_s = static_cast<double>(i);
+    kfs[i].T_world_lidar = w.truth[i];
+    for (const Vec3& p : w.points)
+      if ((p - w.truth[i].translation()).norm() < 15.0)
+        kfs[i].loop_cloud.push_back(w.truth[i].inverse() * p);
+  }
+  return kfs;
+}
+
+double mean_sq_nn(const PointCloud& source, const PointCloud& target, const Pose& T) {
+  double sum = 0.0;
+  for (const Vec3& p : source) {
+    double best = std::numeric_limits<double>::max();
+    for (const Vec3& q : target) best = std::min(best, (T * p - q).squaredNorm());
+    sum += best;
+  }
+  return sum / static_cast<double>(source.size());
+}
+
+TEST(LoopCloser, RegistersAgainstTargetSubMapAndGatesOnFitness) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-30.0, 30.0);
+  World w;
+  for (int i = 0; i < 400; ++i) w.points.push_back(Vec3(u(rng), u(rng), 0.1 * u(rng)));
+  const auto circle = circle_keyframes(8.0, 55);  // revisit after ~50 s
+  for (const auto& kf : circle) w.truth.push_back(kf.T_world_lidar);
+  auto kfs = observed_keyframes(w);
+  const int query = static_cast<int>(kfs.size()) - 1;
+  kfs[query].T_world_lidar.translation() += Vec3(1.5, -1.0, 0.0);  // drifted estimate
+
+  // Test double: "registration" that knows the true answer and scores it honestly against the
+  // target it was given, so a target built in the wrong frame fails the gate.
+  Pose T_true;
+  int calls = 0;
+  RegisterFn oracle = [&](const PointCloud& src, const PointCloud& tgt,
+                          const registration::RegistrationOptions& opt) {
+    ++calls;
+    registration::RegistrationResult r;
+    r.converged = true;
+    r.T_target_source = T_true;
+    r.fitness = mean_sq_nn(src, tgt, T_true);
+    r.num_inliers = src.size();
+    EXPECT_GT((opt.T_target_source_guess.translation() - T_true.translation()).norm(), 1.0);
+    return r;
+  };
+  LoopConfig config;
+  config.time_gap_s = 30.0;
+  config.target_voxel_m = 0.0;
+  LoopCloser closer(config, oracle);
+  const auto match = find_loop_candidate(kfs, query, config.search_radius_m, config.time_gap_s);
+  ASSERT_TRUE(match.has_value());
+  T_true = w.truth[*match].inverse() * w.truth[query];
+  const auto attempt = closer.try_close(kfs, query);
+  ASSERT_TRUE(attempt.has_value());
+  EXPECT_TRUE(attempt->event.accepted) << attempt->event.reason;
+  ASSERT_TRUE(attempt->constraint.has_value());
+  EXPECT_EQ(attempt->constraint->match_keyframe, *match);
+  EXPECT_TRUE(attempt->constraint->T_match_query.isApprox(T_true));
+  EXPECT_EQ(attempt->event.query_scan, query);
+
+  // Within min_interval_s of the last attempt: no new attempt.
+  EXPECT_FALSE(closer.try_close(kfs, query).has_value());
+  EXPECT_EQ(calls, 1);
+
+  // A wrong answer scores a high fitness and is rejected, with the reason.
+  LoopCloser closer2(config, oracle);
+  T_true.translation() += Vec3(3.0, 0.0, 0.0);
+  const auto bad = closer2.try_close(kfs, query);
+  ASSERT_TRUE(bad.has_value());
+  EXPECT_FALSE(bad->event.accepted);
+  EXPECT_FALSE(bad->constraint.has_value());
+  EXPECT_NE(bad->event.reason.find("fitness"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace legofn

@@ -1,0 +1,123 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "legofn/mapping.hpp"
+
+namespace legofn {
+namespace {
+
+struct Scene {
+  PointCloud edge_world, surf_world;
+};
+
+void add_plane(PointCloud& cloud, const Vec3& origin, const Vec3& u, const Vec3& v, double lu,
+               double lv, double step) {
+  for (double a = 0.0; a <= lu; a += step)
+    for (double b = 0.0; b <= lv; b += step) cloud.push_back(origin + a * u + b * v);
+}
+
+/// Ground, walls and poles. with_cross_structure = false leaves only a corridor along x
+/// (ground and two walls), where x is unobservable.
+Scene make_scene(bool with_cross_structure) {
+  Scene s;
+  add_plane(s.surf_world, {-20, -8, -1}, Vec3::UnitX(), Vec3::UnitY(), 40, 16, 0.3);
+  add_plane(s.surf_world, {-20, 8, -1}, Vec3::UnitX(), Vec3::UnitZ(), 40, 4, 0.3);
+  add_plane(s.surf_world, {-20, -8, -1}, Vec3::UnitX(), Vec3::UnitZ(), 40, 4, 0.3);
+  if (with_cross_structure) {
+    add_plane(s.surf_world, {12, -8, -1}, Vec3::UnitY(), Vec3::UnitZ(), 16, 4, 0.3);
+    for (const Vec3& base : {Vec3(4, 3, -1), Vec3(-5, -4, -1), Vec3(7, -5, -1), Vec3(-2, 5, -1)})
+      for (double z = 0.0; z <= 4.0; z += 0.05) s.edge_world.push_back(base + Vec3(0, 0, z));
+  }
+  return s;
+}
+
+PointCloud observe(const PointCloud& world, const Pose& T_world_lidar, std::mt19937& rng) {
+  std::normal_distribution<double> noise(0.0, 0.01);
+  PointCloud lidar;
+  const Pose T_lidar_world = T_world_lidar.inverse();
+  for (size_t i = 0; i < world.size(); i += 2)
+    lidar.push_back(T_lidar_world * world[i] + Vec3(noise(rng), noise(rng), noise(rng)));
+  return lidar;
+}
+
+Pose true_offset() {
+  Pose T = Pose::Identity();
+  T.linear() = (Eigen::AngleAxisd(0.05, Vec3::UnitZ()) * Eigen::AngleAxisd(0.01, Vec3::UnitX()))
+                   .toRotationMatrix();
+  T.translation() = Vec3(0.3, -0.2, 0.05);
+  return T;
+}
+
+TEST(Mapping, RecoversKnownOffsetAgainstSubMap) {
+  std::mt19937 rng(1);
+  const Scene scene = make_scene(true);
+  const SubMap submap(scene.edge_world, scene.surf_world);
+  const Pose T_true = true_offset();
+  const MappingResult r = match_scan_to_map(observe(scene.edge_world, T_true, rng),
+                                            observe(scene.surf_world, T_true, rng), submap,
+                                            Pose::Identity(), MappingConfig{});
+  ASSERT_TRUE(r.matched);
+  EXPECT_FALSE(r.degenerate);
+  EXPECT_GT(r.num_edge_matches, 50);
+  EXPECT_LT((r.T_world_lidar.translation() - T_true.translation()).norm(), 0.01);
+  EXPECT_LT(Eigen::AngleAxisd(r.T_world_lidar.rotation().transpose() * T_true.rotation()).angle(),
+            1e-3);
+}
+
+TEST(Mapping, CorridorIsDegenerateAndKeepsGuessAlongIt) {
+  std::mt19937 rng(2);
+  const Scene scene = make_scene(false);
+  const SubMap submap(scene.edge_world, scene.surf_world);
+  Pose T_true = Pose::Identity();
+  T_true.translation() = Vec3(0.0, 0.15, 0.05);
+  Pose guess = Pose::Identity();
+  guess.translation() = Vec3(0.4, 0.0, 0.0);  // 0.4 m off along the unobservable axis
+  const MappingResult r =
+      match_scan_to_map({}, observe(scene.surf_world, T_true, rng), submap, guess, MappingConfig{});
+  ASSERT_TRUE(r.matched);
+  EXPECT_TRUE(r.degenerate);
+  EXPECT_NEAR(r.T_world_lidar.translation().x(), 0.4, 0.02);   // frozen, no divergence
+  EXPECT_NEAR(r.T_world_lidar.translation().y(), 0.15, 0.01);  // observable axes still solved
+  EXPECT_NEAR(r.T_world_lidar.translation().z(), 0.05, 0.01);
+}
+
+TEST(Mapping, TooFewMatchesKeepsTheGuess) {
+  const Scene scene = make_scene(true);
+  const SubMap submap(scene.edge_world, scene.surf_world);
+  Pose guess = Pose::Identity();
+  guess.translation() = Vec3(100, 0, 0);  // nothing of the map near the scan
+  const PointCloud few{Vec3(1, 0, 0), Vec3(0, 1, 0)};
+  const MappingResult r = match_scan_to_map(few, few, submap, guess, MappingConfig{});
+  EXPECT_FALSE(r.matched);
+  EXPECT_TRUE(r.T_world_lidar.isApprox(guess));
+}
+
+TEST(Keyframes, SelectionByDistanceAndAngle) {
+  KeyframeConfig config;
+  Pose T = Pose::Identity();
+  T.translation() = Vec3(0.5 * config.distance_m, 0, 0);
+  EXPECT_FALSE(is_new_keyframe(T, config));
+  T.translation() = Vec3(1.01 * config.distance_m, 0, 0);
+  EXPECT_TRUE(is_new_keyframe(T, config));
+  Pose R = Pose::Identity();
+  R.linear() = Eigen::AngleAxisd(1.1 * config.angle_rad, Vec3::UnitZ()).toRotationMatrix();
+  EXPECT_TRUE(is_new_keyframe(R, config));
+}
+
+TEST(Keyframes, SubMapIsBoundedToLatestKeyframes) {
+  MappingConfig config;
+  config.submap_keyframes = 3;
+  std::vector<Keyframe> keyframes(10);
+  for (int i = 0; i < 10; ++i) {
+    keyframes[i].T_world_lidar.translation() = Vec3(10.0 * i, 0, 0);
+    keyframes[i].surf = {Vec3(0, 0, 0), Vec3(1, 0, 0)};
+  }
+  const auto submap = SubMap::from_keyframes(keyframes, config);
+  ASSERT_EQ(submap->surf().size(), 6u);
+  for (const Vec3& p : submap->surf()) EXPECT_GE(p.x(), 70.0);  // keyframes 7, 8, 9 only
+}
+
+}  // namespace
+}  // namespace legofn
