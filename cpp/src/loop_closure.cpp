@@ -9,6 +9,8 @@
 namespace legofn {
 namespace {
 
+constexpr std::size_t kMinCloudPoints = 30;  // registration needs some structure on both sides
+
 bool positive_definite(const Mat6& m) {
   return m.allFinite() && Eigen::LLT<Mat6>(m).info() == Eigen::Success;
 }
@@ -20,6 +22,32 @@ std::string format(const char* fmt, double a, double b) {
 }
 
 }  // namespace
+
+std::string LoopCloser::rejection(const registration::RegistrationResult& r,
+                                  std::size_t source_size) const {
+  const double inlier_ratio = static_cast<double>(r.num_inliers) / static_cast<double>(source_size);
+  if (!r.converged) return "registration did not converge";
+  if (r.fitness >= config_.fitness_gate_m2)
+    return format("fitness %.3f m^2 >= gate %.3f", r.fitness, config_.fitness_gate_m2);
+  if (inlier_ratio < config_.min_inlier_ratio)
+    return format("inlier ratio %.2f < %.2f", inlier_ratio, config_.min_inlier_ratio);
+  return "";
+}
+
+LoopConstraint LoopCloser::constraint(const registration::RegistrationResult& r, int query,
+                                      int match) const {
+  LoopConstraint c;
+  c.query_keyframe = query;
+  c.match_keyframe = match;
+  c.T_match_query = r.T_target_source;
+  if (config_.use_registration_information && positive_definite(r.information)) {
+    c.information = r.information;
+  } else {
+    // LeGO-LOAM's loop noise: the fitness score as the variance of every component.
+    c.information = Mat6::Identity() / std::max(r.fitness, 1e-4);
+  }
+  return c;
+}
 
 LoopCloser::LoopCloser(const LoopConfig& config, RegisterFn register_fn)
     : config_(config), register_(std::move(register_fn)) {
@@ -58,33 +86,21 @@ std::optional<LoopAttempt> LoopCloser::try_close(const std::vector<Keyframe>& ke
   options.max_iterations = config_.max_iterations;
   options.downsampling_resolution_m = 0.0;  // both clouds are downsampled already
 
-  if (q.loop_cloud.empty() || target.empty()) {
-    ev.reason = "empty source or target cloud";
+  if (q.loop_cloud.size() < kMinCloudPoints || target.size() < kMinCloudPoints) {
+    ev.reason = "too few points in source or target";
   } else {
-    const registration::RegistrationResult r = register_(q.loop_cloud, target, options);
-    ev.fitness = r.fitness;
-    ev.inliers = r.num_inliers;
-    const double inlier_ratio =
-        static_cast<double>(r.num_inliers) / static_cast<double>(q.loop_cloud.size());
-    if (!r.converged) {
-      ev.reason = "registration did not converge";
-    } else if (r.fitness >= config_.fitness_gate_m2) {
-      ev.reason = format("fitness %.3f m^2 >= gate %.3f", r.fitness, config_.fitness_gate_m2);
-    } else if (inlier_ratio < config_.min_inlier_ratio) {
-      ev.reason = format("inlier ratio %.2f < %.2f", inlier_ratio, config_.min_inlier_ratio);
-    } else {
-      ev.accepted = true;
-      ev.reason = format("fitness %.3f m^2 < gate %.3f", r.fitness, config_.fitness_gate_m2);
-      LoopConstraint c;
-      c.query_keyframe = query;
-      c.match_keyframe = *match;
-      c.T_match_query = r.T_target_source;
-      if (config_.use_registration_information && positive_definite(r.information)) {
-        c.information = r.information;
-      } else {
-        c.information = Mat6::Identity() / std::max(r.fitness, 1e-4);
+    try {
+      const registration::RegistrationResult r = register_(q.loop_cloud, target, options);
+      ev.fitness = r.fitness;
+      ev.inliers = r.num_inliers;
+      ev.reason = rejection(r, q.loop_cloud.size());
+      ev.accepted = ev.reason.empty();
+      if (ev.accepted) {
+        ev.reason = format("fitness %.3f m^2 < gate %.3f", r.fitness, config_.fitness_gate_m2);
+        attempt.constraint = constraint(r, query, *match);
       }
-      attempt.constraint = c;
+    } catch (const InvalidInput& e) {  // a degenerate cloud is a failed loop, not a failed run
+      ev.reason = std::string("registration failed: ") + e.what();
     }
   }
   ev.time_ms =

@@ -77,8 +77,9 @@ void add_edge_residuals(const PointCloud& edge_lidar, const Pose& T, const SubMa
   for (const Vec3& p : edge_lidar) {
     const Vec3 pw = T * p;
     if (!neighbourhood(map.edge_tree(), map.edge(), pw, config, n)) continue;
-    const Eigen::SelfAdjointEigenSolver<Mat3> es(n.covariance);
-    const Vec3 l = es.eigenvalues();                    // ascending
+    Eigen::SelfAdjointEigenSolver<Mat3> es;
+    es.computeDirect(n.covariance);   // closed form: the per-point cost of mapping
+    const Vec3 l = es.eigenvalues();  // ascending
     if (l(2) < config.edge_linearity * l(1)) continue;  // not a line
     const Vec3 u = es.eigenvectors().col(2);
     const Mat3 P = Mat3::Identity() - u * u.transpose();  // removes the along-line component
@@ -94,7 +95,8 @@ void add_surf_residuals(const PointCloud& surf_lidar, const Pose& T, const SubMa
   for (const Vec3& p : surf_lidar) {
     const Vec3 pw = T * p;
     if (!neighbourhood(map.surf_tree(), map.surf(), pw, config, n)) continue;
-    const Eigen::SelfAdjointEigenSolver<Mat3> es(n.covariance);
+    Eigen::SelfAdjointEigenSolver<Mat3> es;
+    es.computeDirect(n.covariance);
     const Vec3 normal = es.eigenvectors().col(0);
     const double d = -normal.dot(n.mean);
     bool planar = true;

@@ -68,6 +68,10 @@ class LoopCloser {
   std::optional<LoopAttempt> try_close(const std::vector<Keyframe>& keyframes, int query);
 
  private:
+  /// Why a registration result fails the gate; empty when it passes.
+  std::string rejection(const registration::RegistrationResult& r, std::size_t source_size) const;
+  LoopConstraint constraint(const registration::RegistrationResult& r, int query, int match) const;
+
   LoopConfig config_;
   RegisterFn register_;
   std::optional<double> last_attempt_s_;

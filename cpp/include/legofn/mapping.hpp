@@ -19,8 +19,11 @@ struct MappingConfig {
   double max_plane_residual_m = 0.2;     ///< every neighbour this close to the fitted plane
   double edge_linearity = 3.0;           ///< neighbours form a line when l0 > ratio * l1
   double huber_delta_m = 0.1;            ///< residuals beyond this are down-weighted
-  double degeneracy_eigenvalue = 100.0;  ///< LOAM: directions of J^T J below this are frozen
-  double lm_damping = 1e-3;              ///< Levenberg-Marquardt lambda, relative to diag(H)
+  /// Directions of J^T J (unit-weight residuals, m^2) with an eigenvalue below this are frozen
+  /// (LOAM's test). 10 ~ ten well-placed point-to-plane matches along that direction: LOAM's
+  /// 100 froze the along-row axis of orchard scans whose trunks give only ~50 edge matches.
+  double degeneracy_eigenvalue = 10.0;
+  double lm_damping = 1e-3;  ///< Levenberg-Marquardt lambda, relative to diag(H)
   double convergence_translation_m = 5e-4;
   double convergence_rotation_rad = 1e-4;
   int min_correspondences = 30;  ///< fewer matches: the guess is kept
