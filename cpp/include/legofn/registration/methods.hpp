@@ -1,0 +1,34 @@
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+#include "legofn/registration/prepared_cloud.hpp"
+#include "legofn/registration/result.hpp"
+
+// One function per method, called by align() (which validates, prepares and scores the result).
+// They fill T_target_source, converged, iterations and information.
+namespace legofn::registration::detail {
+
+RegistrationResult align_icp(const PreparedCloud& source, const PreparedCloud& target,
+                             const RegistrationOptions& options);
+RegistrationResult align_plane_icp(const PreparedCloud& source, const PreparedCloud& target,
+                                   const RegistrationOptions& options);
+RegistrationResult align_gicp(const PreparedCloud& source, const PreparedCloud& target,
+                              const RegistrationOptions& options);
+/// Faster_GICP's first filter (eq. 1-4): indices of the source points kept for matching.
+std::vector<std::size_t> planarity_filter(const PreparedCloud& source,
+                                          const RegistrationOptions& options);
+
+/// GICP on the source points kept by planarity_filter, with the residual filter (eq. 5).
+/// refine: once the filtered iterations converge, iterate on every association of the kept
+/// points (standalone faster_gicp); fn skips it because NDT refines the result.
+RegistrationResult align_faster_gicp(const PreparedCloud& source, const PreparedCloud& target,
+                                     const std::vector<std::size_t>& kept,
+                                     const RegistrationOptions& options, bool refine);
+
+/// NDT of source_points against the target's voxel distributions (eq. 6-9).
+RegistrationResult align_ndt(const PointCloud& source_points, const PreparedCloud& target,
+                             const RegistrationOptions& options);
+
+}  // namespace legofn::registration::detail
