@@ -1,0 +1,106 @@
+# LeGO-LOAM-FN default configuration: every parameter with its default.
+# The defaults are defined once, in the C++ config structs (cpp/include/legofn/*.hpp, where each
+# field is documented); this file mirrors them (a test checks it) and documents the layout.
+# Override any subset with `legofn run --config FILE` or legofn.Pipeline(config=...).
+# Units are in the names: _m metres, _rad radians, _s seconds, _m2 square metres.
+
+# Stages 1-4 (frontend.hpp): range image, ground segmentation, clustering (clusters under
+# min_cluster_points are dropped, paper step 1), edge/planar features, de-skewing.
+frontend:
+  clustering:
+    angle_threshold_rad: 1.0472
+    min_cluster_points: 30
+    span_min_points: 5
+    span_min_rows: 3
+    vertical_span_exception: false
+  deskew: true
+  features:
+    edge_threshold: 0.1
+    ground_column_stride: 5
+    half_window: 5
+    less_flat_voxel_m: 0.2
+    max_column_gap: 10
+    max_flat_per_sector: 4
+    max_less_sharp_per_sector: 20
+    max_sharp_per_sector: 2
+    min_cut_surface_m: 0.3
+    occlusion_jump_m: 0.3
+    parallel_beam_ratio: 0.02
+    planar_threshold: 0.1
+    sectors: 6
+  ground:
+    max_beam_elevation_rad: 0.0
+    max_row_gap: 2
+    max_slope_rad: 0.1745
+    sensor_pitch_rad: 0.0
+  range_image:
+    elevation_tolerance_rad: 0.035
+
+# Stages 8-9 (loop_closure.hpp): method none|icp|gicp|fn|...; the nearest keyframe within
+# search_radius_m and older than time_gap_s is registered against the keyframes around it and
+# accepted under fitness_gate_m2 (LeGO-LOAM: 7 m, 30 s, +-25 keyframes, 0.3).
+loop:
+  fitness_gate_m2: 0.3
+  max_correspondence_distance_m: 2.0
+  max_iterations: 64
+  method: icp
+  min_inlier_ratio: 0.3
+  min_interval_s: 1.0
+  search_radius_m: 7.0
+  target_half_window: 25
+  target_voxel_m: 0.4
+  time_gap_s: 30.0
+  use_registration_information: true
+
+# Downsampling of the output map (Pipeline.map()).
+map_voxel_m: 0.2
+
+# Stage 6 (mapping.hpp, keyframes.hpp): scan-to-sub-map matching against the latest
+# submap_keyframes keyframes; a keyframe every keyframes.distance_m or keyframes.angle_rad.
+mapping:
+  convergence_rotation_rad: 0.0001
+  convergence_translation_m: 0.0005
+  degeneracy_eigenvalue: 10.0
+  edge_linearity: 3.0
+  huber_delta_m: 0.1
+  keyframes:
+    angle_rad: 0.2
+    distance_m: 1.0
+    edge_voxel_m: 0.2
+    loop_voxel_m: 0.4
+    surf_voxel_m: 0.4
+  lm_damping: 0.001
+  max_iterations: 10
+  max_neighbor_distance_m: 1.0
+  max_plane_residual_m: 0.2
+  min_correspondences: 30
+  num_neighbors: 5
+  submap_keyframes: 50
+
+# Scans with fewer edge + planar features are not matched: their pose is extrapolated.
+min_feature_points: 50
+
+# Stage 5 (odometry.hpp): two-step Levenberg-Marquardt scan-to-scan odometry.
+odometry:
+  constant_velocity_prior: true
+  convergence_rotation_rad: 1.0e-05
+  convergence_translation_m: 1.0e-05
+  degeneracy_eigenvalue_min: 10.0
+  huber_threshold_m: 0.1
+  max_correspondence_distance_m: 5.0
+  max_ground_tilt_rad: 0.35
+  max_iterations: 25
+  max_rounds: 3
+  max_row_gap: 2
+  round_rotation_rad: 0.0017
+  round_translation_m: 0.01
+
+# Stage 10 (pose_graph.hpp): SE(3) relative-pose factors solved with Ceres; robust loss
+# on loop factors (gnc = graduated non-convexity Geman-McClure, cauchy, huber, none).
+pose_graph:
+  gnc_step: 1.4
+  max_iterations: 50
+  odometry_sigma_rotation_rad: 0.002
+  odometry_sigma_translation_m: 0.02
+  robust_loss: gnc
+  robust_scale: 4.0

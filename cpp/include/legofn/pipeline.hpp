@@ -1,0 +1,98 @@
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "legofn/frontend.hpp"
+#include "legofn/keyframes.hpp"
+#include "legofn/loop_closure.hpp"
+#include "legofn/mapping.hpp"
+#include "legofn/odometry.hpp"
+#include "legofn/pose_graph.hpp"
+#include "legofn/sensor.hpp"
+#include "legofn/types.hpp"
+
+namespace legofn {
+
+/// Every parameter of the system; the defaults here are the only defaults (Python reads them
+/// through the bindings, config/default.yaml documents them).
+struct PipelineConfig {
+  FrontEndConfig frontend;
+  OdometryConfig odometry;
+  MappingConfig mapping;
+  LoopConfig loop;
+  PoseGraphConfig pose_graph;
+  double map_voxel_m = 0.2;     ///< downsampling of map()
+  int min_feature_points = 50;  ///< fewer edge + planar points: the scan is extrapolated
+};
+
+/// Wall time of each stage for one scan, ms.
+struct StageTimes {
+  double features_ms = 0.0;  ///< projection, ground segmentation, clustering, features
+  double odometry_ms = 0.0;
+  double mapping_ms = 0.0;  ///< scan-to-sub-map matching and keyframe bookkeeping
+  double loop_ms = 0.0;     ///< candidate search and registration
+  double pose_graph_ms = 0.0;
+  double total_ms = 0.0;
+};
+
+struct FrameResult {
+  Pose T_world_lidar = Pose::Identity();  ///< current best estimate
+  bool is_keyframe = false;
+  bool degenerate = false;      ///< odometry or mapping froze a direction
+  bool too_few_points = false;  ///< extrapolated from the previous motion, not matched
+  bool loop_closed = false;     ///< a loop was accepted and the graph re-optimised
+  int num_points = 0;           ///< input points
+  StageTimes times;
+};
+
+/// LeGO-LOAM, one scan at a time (design stages 1-11, dynamic-object removal hooked in).
+/// World frame = the LiDAR frame of the first scan.
+class Pipeline {
+ public:
+  Pipeline(const SensorModel& sensor, const PipelineConfig& config);
+
+  FrameResult process(const Scan& scan);
+
+  /// T_world_lidar of every processed scan, recomputed from the latest optimised keyframes.
+  std::vector<Pose> trajectory() const;
+  /// Keyframe clouds in the world frame from the corrected poses, voxel-downsampled.
+  PointCloud map() const;
+  const std::vector<LoopEvent>& loop_events() const { return loop_events_; }
+  const std::vector<Keyframe>& keyframes() const { return keyframes_; }
+  const PipelineConfig& config() const { return config_; }
+
+ private:
+  /// Paper step 2 hook: removes dynamic objects from a keyframe's clusters before they enter
+  /// the map and loop registration. Identity until dynamic-object removal lands.
+  ScanFeatures filter_dynamic_objects(const ScanFeatures& features) const;
+  /// Adds the keyframe and its odometry factor; tries a loop and re-optimises on success.
+  /// Returns true when the graph was re-optimised.
+  bool add_keyframe(const ScanFeatures& features, int scan_index, double timestamp_s,
+                    const Pose& T_world_lidar, FrameResult& result);
+  void record_pose(const Pose& T_world_lidar);
+  /// T_world_lidar of an already processed scan from the current keyframe estimates.
+  Pose trajectory_pose(int scan_index) const;
+
+  PipelineConfig config_;
+  FrontEnd frontend_;
+  Odometry odometry_;
+  std::optional<LoopCloser> loop_closer_;
+  PoseGraph graph_;
+  std::vector<Keyframe> keyframes_;
+  std::unique_ptr<SubMap> submap_;
+  std::vector<LoopEvent> loop_events_;
+
+  /// Per scan: the keyframe it hangs off (-1: before the first) and the pose relative to it, so
+  /// a correction of the keyframes moves every scan (transform integration, stage 11).
+  struct Anchor {
+    int keyframe = -1;
+    Pose T_keyframe_lidar = Pose::Identity();
+  };
+  std::vector<Anchor> anchors_;
+  Pose T_world_last_odom_ = Pose::Identity();  ///< last scan that went through odometry
+  Pose last_motion_ = Pose::Identity();        ///< refined T_prev_curr of the last matched scan
+};
+
+}  // namespace legofn

@@ -1,0 +1,173 @@
+#include "legofn/pipeline.hpp"
+
+#include <chrono>
+
+#include "legofn/error.hpp"
+#include "legofn/registration/align.hpp"
+#include "legofn/voxel_grid.hpp"
+
+namespace legofn {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point& start) {
+  const auto now = Clock::now();
+  const double ms = std::chrono::duration<double, std::milli>(now - start).count();
+  start = now;
+  return ms;
+}
+
+std::optional<LoopCloser> make_loop_closer(const LoopConfig& config) {
+  if (config.method == "none") return std::nullopt;
+  const registration::Method method = registration::method_from_string(config.method);
+  return LoopCloser(config, [method](const PointCloud& source, const PointCloud& target,
+                                     const registration::RegistrationOptions& options) {
+    return registration::align(source, target, method, options);
+  });
+}
+
+}  // namespace
+
+Pipeline::Pipeline(const SensorModel& sensor, const PipelineConfig& config)
+    : config_(config),
+      frontend_(sensor, config.frontend),
+      odometry_(config.odometry),
+      loop_closer_(make_loop_closer(config.loop)),
+      graph_(config.pose_graph) {
+  if (config_.mapping.submap_keyframes < 1)
+    throw InvalidInput("pipeline: mapping.submap_keyframes must be >= 1");
+  if (config_.loop.method != "none" && config_.mapping.keyframes.loop_voxel_m <= 0.0)
+    throw InvalidInput("pipeline: loop closure needs mapping.keyframes.loop_voxel_m > 0");
+}
+
+ScanFeatures Pipeline::filter_dynamic_objects(const ScanFeatures& features) const {
+  return features;  // paper step 2 (design stage 7) plugs in here
+}
+
+FrameResult Pipeline::process(const Scan& scan) {
+  const auto start = Clock::now();
+  auto lap = start;
+  FrameResult result;
+  result.num_points = static_cast<int>(scan.points.size());
+  const int scan_index = static_cast<int>(anchors_.size());
+
+  // 1-4. Range image, ground, clusters, features; de-skewed with the last motion (constant
+  // velocity) as the guess.
+  const ScanFeatures features = frontend_.process(scan, last_motion_);
+  result.times.features_ms = ms_since(lap);
+
+  const auto num_features = features.edge_less_sharp.size() + features.planar_less_flat.size();
+  if (num_features < static_cast<size_t>(config_.min_feature_points)) {
+    // Nothing to match: extrapolate the last motion. Odometry keeps its previous scan, so the
+    // next update spans the gap and T_world_last_odom_ stays where it was.
+    result.too_few_points = true;
+    result.T_world_lidar = trajectory_pose(scan_index - 1) * last_motion_;
+    record_pose(result.T_world_lidar);
+    result.times.total_ms = ms_since(lap);
+    return result;
+  }
+
+  // 5. Odometry: motion since the previous scan, integrated onto that scan's world pose.
+  const OdometryResult odom = odometry_.update(features);
+  result.degenerate = odom.degenerate;
+  Pose T_world_lidar = T_world_last_odom_ * odom.T_prev_curr;
+  result.times.odometry_ms = ms_since(lap);
+
+  // 6. Mapping: refine against the sub-map of the latest keyframes.
+  if (submap_) {
+    const MappingConfig& mc = config_.mapping;
+    const MappingResult m =
+        match_scan_to_map(voxel_downsample(features.edge_less_sharp, mc.keyframes.edge_voxel_m),
+                          voxel_downsample(features.planar_less_flat, mc.keyframes.surf_voxel_m),
+                          *submap_, T_world_lidar, mc);
+    T_world_lidar = m.T_world_lidar;
+    result.degenerate = result.degenerate || m.degenerate;
+  }
+  const bool keyframe = keyframes_.empty() ||
+                        is_new_keyframe(keyframes_.back().T_world_lidar.inverse() * T_world_lidar,
+                                        config_.mapping.keyframes);
+  result.times.mapping_ms = ms_since(lap);
+
+  // 7-10. Keyframe: dynamic-object removal, map update, loop closure, pose graph.
+  if (keyframe) {
+    result.is_keyframe = true;
+    result.loop_closed = add_keyframe(features, scan_index, scan.timestamp, T_world_lidar, result);
+    T_world_lidar = keyframes_.back().T_world_lidar;  // corrected if a loop was closed
+  }
+
+  // 11. Transform integration: hang the scan off the latest (optimised) keyframe. The refined
+  // motion, not the raw odometry, de-skews the next sweep: feeding odometry's own estimate back
+  // into the de-skewing it is measured on can oscillate.
+  if (!result.loop_closed) last_motion_ = T_world_last_odom_.inverse() * T_world_lidar;
+  T_world_last_odom_ = T_world_lidar;
+  record_pose(T_world_lidar);
+  result.T_world_lidar = T_world_lidar;
+  result.times.total_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  return result;
+}
+
+bool Pipeline::add_keyframe(const ScanFeatures& features, int scan_index, double timestamp_s,
+                            const Pose& T_world_lidar, FrameResult& result) {
+  auto lap = Clock::now();
+  keyframes_.push_back(make_keyframe(filter_dynamic_objects(features), scan_index, timestamp_s,
+                                     T_world_lidar, config_.mapping.keyframes));
+  const int node = graph_.add_node(T_world_lidar);
+  if (node > 0)
+    graph_.add_odometry_edge(node - 1, node, graph_.pose(node - 1).inverse() * T_world_lidar);
+  result.times.mapping_ms += ms_since(lap);
+
+  bool optimised = false;
+  if (loop_closer_) {
+    if (auto attempt = loop_closer_->try_close(keyframes_, node)) {
+      loop_events_.push_back(attempt->event);
+      if (attempt->constraint) {
+        const LoopConstraint& c = *attempt->constraint;
+        graph_.add_loop_edge(c.match_keyframe, c.query_keyframe, c.T_match_query, c.information);
+      }
+    }
+    result.times.loop_ms = ms_since(lap);
+    if (!loop_events_.empty() && loop_events_.back().accepted &&
+        loop_events_.back().query_scan == scan_index) {
+      optimised = graph_.optimize();
+      if (optimised)
+        for (size_t i = 0; i < keyframes_.size(); ++i)
+          keyframes_[i].T_world_lidar = graph_.pose(static_cast<int>(i));
+      result.times.pose_graph_ms = ms_since(lap);
+    }
+  }
+  // The sub-map follows the new keyframe and any correction of the old ones.
+  submap_ = SubMap::from_keyframes(keyframes_, config_.mapping);
+  result.times.mapping_ms += ms_since(lap);
+  return optimised;
+}
+
+Pose Pipeline::trajectory_pose(int scan_index) const {
+  if (scan_index < 0) return Pose::Identity();
+  const Anchor& a = anchors_[static_cast<size_t>(scan_index)];
+  if (a.keyframe < 0) return a.T_keyframe_lidar;
+  return keyframes_[static_cast<size_t>(a.keyframe)].T_world_lidar * a.T_keyframe_lidar;
+}
+
+void Pipeline::record_pose(const Pose& T_world_lidar) {
+  Anchor a;
+  a.keyframe = static_cast<int>(keyframes_.size()) - 1;
+  a.T_keyframe_lidar =
+      a.keyframe < 0 ? T_world_lidar : keyframes_.back().T_world_lidar.inverse() * T_world_lidar;
+  anchors_.push_back(a);
+}
+
+std::vector<Pose> Pipeline::trajectory() const {
+  std::vector<Pose> poses;
+  poses.reserve(anchors_.size());
+  for (size_t i = 0; i < anchors_.size(); ++i)
+    poses.push_back(trajectory_pose(static_cast<int>(i)));
+  return poses;
+}
+
+PointCloud Pipeline::map() const {
+  return merge_keyframes(keyframes_, 0, static_cast<int>(keyframes_.size()) - 1,
+                         KeyframeCloud::kAll, Pose::Identity(), config_.map_voxel_m);
+}
+
+}  // namespace legofn
