@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
 from legofn.errors import InputError
 from legofn.pipeline import Pipeline, default_config, merge_config
 from legofn.sensors import load_preset
