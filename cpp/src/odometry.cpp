@@ -167,17 +167,21 @@ struct Odometry::Targets {
   std::vector<PointCloud> by_row;
   std::vector<std::unique_ptr<KdTree>> row_trees;
 
+  /// rows.size() == points.size() (checked by the caller: this runs inside a parallel region).
   Targets(const PointCloud& pts, const std::vector<int>& r) : points(pts), rows(r), tree(points) {
-    if (rows.size() != points.size())
-      throw InvalidInput("odometry: " + std::to_string(rows.size()) + " feature rows for " +
-                         std::to_string(points.size()) + " feature points");
     if (points.empty()) return;
     const auto [lo, hi] = std::minmax_element(rows.begin(), rows.end());
     min_row = *lo;
     by_row.resize(static_cast<std::size_t>(*hi - *lo + 1));
     for (std::size_t i = 0; i < points.size(); ++i)
       by_row[static_cast<std::size_t>(rows[i] - min_row)].push_back(points[i]);
-    for (const PointCloud& c : by_row) row_trees.push_back(std::make_unique<KdTree>(c));
+    // The trees are independent; building them dominates a scan's odometry time on 64 beams.
+    row_trees.resize(by_row.size());
+    const int num_rows = static_cast<int>(by_row.size());
+#pragma omp parallel for schedule(dynamic)
+    for (int k = 0; k < num_rows; ++k)
+      row_trees[static_cast<std::size_t>(k)] =
+          std::make_unique<KdTree>(by_row[static_cast<std::size_t>(k)]);
   }
 
   /// Nearest point to q in rows [row - gap, row + gap], skipping `row` itself (when
@@ -213,8 +217,21 @@ Odometry::Odometry(Odometry&&) noexcept = default;
 Odometry& Odometry::operator=(Odometry&&) noexcept = default;
 
 OdometryResult Odometry::update(const ScanFeatures& features) {
-  auto edges = std::make_unique<Targets>(features.edge_less_sharp, features.edge_less_sharp_row);
-  auto planes = std::make_unique<Targets>(features.planar_less_flat, features.planar_less_flat_row);
+  for (const auto& [points, rows] :
+       {std::pair{&features.edge_less_sharp, &features.edge_less_sharp_row},
+        std::pair{&features.planar_less_flat, &features.planar_less_flat_row}})
+    if (rows->size() != points->size())
+      throw InvalidInput("odometry: " + std::to_string(rows->size()) + " feature rows for " +
+                         std::to_string(points->size()) + " feature points");
+  // This scan's targets are built once, here, and serve the next update.
+  std::unique_ptr<Targets> edges, planes;
+#pragma omp parallel sections
+  {
+#pragma omp section
+    edges = std::make_unique<Targets>(features.edge_less_sharp, features.edge_less_sharp_row);
+#pragma omp section
+    planes = std::make_unique<Targets>(features.planar_less_flat, features.planar_less_flat_row);
+  }
   OdometryResult result;
   if (!edges_) {
     edges_ = std::move(edges);
@@ -227,8 +244,10 @@ OdometryResult Odometry::update(const ScanFeatures& features) {
   const double min_normal_z = std::cos(config_.max_ground_tilt_rad);
 
   auto plane_matches = [&](const Pose& T) {
+    const auto& queries = features.planar_flat;
     std::vector<PlaneMatch> out;
-    for (const Vec3& q : features.planar_flat) {
+    out.reserve(queries.size());
+    for (const Vec3& q : queries) {
       const Vec3 p = T * q;
       std::size_t j;
       double sq;
@@ -239,10 +258,10 @@ OdometryResult Odometry::update(const ScanFeatures& features) {
       if (!planes_->nearest_near_row(p, row, gap, true, a, max_sq, b) ||
           !planes_->nearest_near_row(p, row, gap, false, a, max_sq, c))
         continue;
-      const Vec3 n = (b - a).cross(c - a);
+      const Vec3 normal = (b - a).cross(c - a);
       // Nearly collinear triples give no reliable normal.
-      if (n.norm() < 0.1 * (b - a).norm() * (c - a).norm()) continue;
-      const Vec3 unit = n.normalized();
+      if (normal.norm() < 0.1 * (b - a).norm() * (c - a).norm()) continue;
+      const Vec3 unit = normal.normalized();
       // Ground queries must meet ground-like planes, not the flank of a trunk near its foot.
       if (std::abs(unit.z()) < min_normal_z) continue;
       out.push_back({q, unit, -unit.dot(a)});
@@ -250,8 +269,10 @@ OdometryResult Odometry::update(const ScanFeatures& features) {
     return out;
   };
   auto line_matches = [&](const Pose& T) {
+    const auto& queries = features.edge_sharp;
     std::vector<LineMatch> out;
-    for (const Vec3& q : features.edge_sharp) {
+    out.reserve(queries.size());
+    for (const Vec3& q : queries) {
       const Vec3 p = T * q;
       std::size_t j;
       double sq;
