@@ -8,7 +8,7 @@
 # min_cluster_points are dropped, paper step 1), edge/planar features, de-skewing.
 frontend:
   clustering:
-    angle_threshold_rad: 1.0472
+    angle_threshold_rad: 0.1745
     min_cluster_points: 30
     span_min_points: 5
     span_min_rows: 3
@@ -25,7 +25,7 @@ frontend:
     max_sharp_per_sector: 2
     min_cut_surface_m: 0.3
     occlusion_jump_m: 0.3
-    parallel_beam_ratio: 0.02
+    max_incidence_rad: 1.2217
     planar_threshold: 0.1
     sectors: 6
   ground:

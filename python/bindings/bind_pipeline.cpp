@@ -84,7 +84,7 @@ void bind_frontend_configs(py::module_& m) {
       .LEGOFN_FIELD(F, planar_threshold)
       .LEGOFN_FIELD(F, occlusion_jump_m)
       .LEGOFN_FIELD(F, max_column_gap)
-      .LEGOFN_FIELD(F, parallel_beam_ratio)
+      .LEGOFN_FIELD(F, max_incidence_rad)
       .LEGOFN_FIELD(F, ground_column_stride)
       .LEGOFN_FIELD(F, less_flat_voxel_m)
       .LEGOFN_FIELD(F, min_cut_surface_m);
