@@ -43,7 +43,7 @@ loop:
   fitness_gate_m2: 0.3
   max_correspondence_distance_m: 2.0
   max_iterations: 64
-  method: icp
+  method: fn
   min_inlier_ratio: 0.3
   min_interval_s: 1.0
   search_radius_m: 7.0

@@ -52,9 +52,11 @@ FrameResult Pipeline::process(const Scan& scan) {
   result.num_points = static_cast<int>(scan.points.size());
   const int scan_index = static_cast<int>(anchors_.size());
 
-  // 1-4. Range image, ground, clusters, features; de-skewed with the last motion (constant
-  // velocity) as the guess.
-  const ScanFeatures features = frontend_.process(scan, last_motion_);
+  // 1-4. Range image, ground, clusters, features, as measured: scan-to-scan odometry matches
+  // two sweeps distorted alike (constant velocity), so the raw pair measures the motion. De-skewing
+  // each sweep with the previous estimate first feeds that estimate back into the next one; we
+  // measured the loop gain above 1 (the estimate oscillated and diverged on simulated data).
+  ScanFeatures features = frontend_.process(scan, Pose::Identity());
   result.times.features_ms = ms_since(lap);
 
   const auto num_features = features.edge_less_sharp.size() + features.planar_less_flat.size();
@@ -73,6 +75,13 @@ FrameResult Pipeline::process(const Scan& scan) {
   result.degenerate = odom.degenerate;
   Pose T_world_lidar = T_world_last_odom_ * odom.T_prev_curr;
   result.times.odometry_ms = ms_since(lap);
+
+  // De-skew for the map: the sweep's own motion (constant velocity over one sweep) moves every
+  // point to the sweep-start pose before scan-to-map matching and before it enters the map.
+  if (config_.frontend.deskew && !scan.time.empty()) {
+    features = frontend_.process(scan, odom.T_prev_curr);
+    result.times.features_ms += ms_since(lap);
+  }
 
   // 6. Mapping: refine against the sub-map of the latest keyframes.
   if (submap_) {
@@ -97,8 +106,7 @@ FrameResult Pipeline::process(const Scan& scan) {
   }
 
   // 11. Transform integration: hang the scan off the latest (optimised) keyframe. The refined
-  // motion, not the raw odometry, de-skews the next sweep: feeding odometry's own estimate back
-  // into the de-skewing it is measured on can oscillate.
+  // motion extrapolates a scan with too few features.
   if (!result.loop_closed) last_motion_ = T_world_last_odom_.inverse() * T_world_lidar;
   T_world_last_odom_ = T_world_lidar;
   record_pose(T_world_lidar);

@@ -14,7 +14,7 @@ namespace legofn {
 /// Loop closure (design stages 8-9). Defaults follow LeGO-LOAM: 7 m radius, 30 s gap, +-25
 /// keyframes of target, ICP fitness score under 0.3 m^2.
 struct LoopConfig {
-  std::string method = "icp";     ///< "none" or a registration method: "icp", "gicp", "fn", ...
+  std::string method = "fn";      ///< "none" or a registration method: "fn" (the paper), "icp", ...
   double search_radius_m = 7.0;   ///< candidates: the nearest older keyframe within this
   double time_gap_s = 30.0;       ///< candidates must be at least this much older than the query
   double min_interval_s = 1.0;    ///< between attempts (LeGO-LOAM runs loop closure at 1 Hz)

@@ -89,7 +89,9 @@ def main(args: argparse.Namespace) -> int:
             f"sensor {sensor.name} ({reason}); loop {args.loop}; out {out}",
             file=sys.stderr,
         )
-    opts = RunOptions(out_dir=out, start=args.start, max_frames=args.max_frames)
+    opts = RunOptions(
+        out_dir=out, start=args.start, max_frames=args.max_frames, progress=not args.quiet
+    )
     summary = run_sequence(dataset, pipeline, opts, pipeline.resolved_config())
 
     gt = args.gt
