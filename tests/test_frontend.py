@@ -159,7 +159,7 @@ def test_simulated_orchard_odometry_drift_is_bounded(seed):
     # points on rough terrain, so tz and pitch drift most). 20 % keeps a margin over the worst
     # measured seed while a broken step (a sign error, a lost axis) lands far above it.
     assert end_error_m < 0.20 * distance_m
-    # Each step matches the true motion within a few cm (mean measured 1.9-2.2 cm in norm, seeds 0-3).
+    # Each step matches the true motion within a few cm (mean 1.9-2.2 cm in norm, seeds 0-3).
     T_true = np.linalg.inv(gt[:-1]) @ gt[1:]
     step_error_m = np.linalg.norm((np.linalg.inv(T_true) @ steps)[:, :3, 3], axis=1)
     assert step_error_m.mean() < 0.04

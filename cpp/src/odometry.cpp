@@ -167,7 +167,7 @@ struct Odometry::Targets {
   std::vector<PointCloud> by_row;
   std::vector<std::unique_ptr<KdTree>> row_trees;
 
-  /// rows.size() == points.size() (checked by the caller: this runs inside a parallel region).
+  /// rows.size() == points.size() (checked by the caller).
   Targets(const PointCloud& pts, const std::vector<int>& r) : points(pts), rows(r), tree(points) {
     if (points.empty()) return;
     const auto [lo, hi] = std::minmax_element(rows.begin(), rows.end());
@@ -175,13 +175,10 @@ struct Odometry::Targets {
     by_row.resize(static_cast<std::size_t>(*hi - *lo + 1));
     for (std::size_t i = 0; i < points.size(); ++i)
       by_row[static_cast<std::size_t>(rows[i] - min_row)].push_back(points[i]);
-    // The trees are independent; building them dominates a scan's odometry time on 64 beams.
-    row_trees.resize(by_row.size());
-    const int num_rows = static_cast<int>(by_row.size());
-#pragma omp parallel for schedule(dynamic)
-    for (int k = 0; k < num_rows; ++k)
-      row_trees[static_cast<std::size_t>(k)] =
-          std::make_unique<KdTree>(by_row[static_cast<std::size_t>(k)]);
+    // Built once, when this scan's features arrive, and searched by the next update. (Building
+    // the row trees with OpenMP was slower on a loaded two-core machine: spinning threads.)
+    row_trees.reserve(by_row.size());
+    for (const PointCloud& c : by_row) row_trees.push_back(std::make_unique<KdTree>(c));
   }
 
   /// Nearest point to q in rows [row - gap, row + gap], skipping `row` itself (when
@@ -224,14 +221,8 @@ OdometryResult Odometry::update(const ScanFeatures& features) {
       throw InvalidInput("odometry: " + std::to_string(rows->size()) + " feature rows for " +
                          std::to_string(points->size()) + " feature points");
   // This scan's targets are built once, here, and serve the next update.
-  std::unique_ptr<Targets> edges, planes;
-#pragma omp parallel sections
-  {
-#pragma omp section
-    edges = std::make_unique<Targets>(features.edge_less_sharp, features.edge_less_sharp_row);
-#pragma omp section
-    planes = std::make_unique<Targets>(features.planar_less_flat, features.planar_less_flat_row);
-  }
+  auto edges = std::make_unique<Targets>(features.edge_less_sharp, features.edge_less_sharp_row);
+  auto planes = std::make_unique<Targets>(features.planar_less_flat, features.planar_less_flat_row);
   OdometryResult result;
   if (!edges_) {
     edges_ = std::move(edges);
