@@ -7,8 +7,10 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from legofn.commands import add_command
-from legofn.errors import InputError
+from legofn.errors import InputError, LegofnError
 
 LOOP_METHODS = ["fn", "icp", "gicp", "none"]
 
@@ -78,6 +80,12 @@ def main(args: argparse.Namespace) -> int:
     dataset = open_dataset(args.data, format=args.format, topic=args.topic)
     if args.start < 0 or args.start >= len(dataset):
         raise InputError(args.data, f"--start {args.start} is outside 0..{len(dataset) - 1}")
+    # A bad ground-truth file fails before the run, not after it.
+    gt_traj = None
+    if args.gt:
+        from legofn.eval import load_trajectory
+
+        gt_traj = load_trajectory(args.gt)
     sensor, reason = resolve_sensor(args.sensor, dataset)
     out = Path(args.out or f"runs/{Path(args.data).stem}-{time.strftime('%Y%m%d-%H%M%S')}")
     config = build_config(args)
@@ -94,23 +102,19 @@ def main(args: argparse.Namespace) -> int:
     )
     summary = run_sequence(dataset, pipeline, opts, pipeline.resolved_config())
 
-    gt = args.gt
-    if gt is None and dataset.gt_poses is not None:
-        # The dataset's own ground truth (already in the first scan's LiDAR frame) goes beside
-        # the results so the run folder evaluates on its own.
-        from legofn.io import write_poses_kitti
-
-        first, last = args.start, args.start + summary["frames"]
-        gt = out / "gt_poses_kitti.txt"
-        write_poses_kitti(gt, rebase(dataset.gt_poses[first:last]))
+    gt = ground_truth_for_run(args, dataset, gt_traj, out, summary["frames"])
     if gt:
         from legofn.eval import evaluate_run
         from legofn.runner import write_summary
 
-        evaluation = evaluate_run(out, gt)
-        summary["ate"] = evaluation["ate"]
-        summary["evaluation"] = evaluation
-        write_summary(out, summary)
+        try:
+            evaluation = evaluate_run(out, gt)
+            summary["ate"] = evaluation["ate"]
+            summary["evaluation"] = evaluation
+            write_summary(out, summary)
+        except LegofnError as e:  # the run's results stay; only the evaluation is missing
+            print(f"legofn run: warning: not evaluated: {e}", file=sys.stderr)
+            gt = None
     report = None
     if not args.no_report:
         from legofn.report import write_report
@@ -120,10 +124,40 @@ def main(args: argparse.Namespace) -> int:
     return 130 if summary["interrupted"] else 0
 
 
+def ground_truth_for_run(args, dataset, gt_traj, out: Path, frames: int) -> Path | None:
+    """The ground truth to evaluate against. Index-matched poses (KITTI files, the dataset's own)
+    are cut to the processed scans and rebased on the first one, and written beside the results
+    so the run folder evaluates on its own; time-stamped ones are matched by time."""
+    from legofn.io import write_poses_kitti
+
+    first, last = args.start, args.start + frames
+    poses = None
+    if gt_traj is not None:
+        if gt_traj.stamps_s is not None or gt_traj.rotations is None:
+            return Path(args.gt)
+        if len(gt_traj.positions_m) != len(dataset):
+            if first == 0 and len(gt_traj.positions_m) >= frames:
+                last = frames
+            else:
+                raise InputError(
+                    args.gt,
+                    f"{len(gt_traj.positions_m)} poses for {len(dataset)} scans: "
+                    "KITTI poses are matched by index",
+                )
+        poses = np.tile(np.eye(4), (len(gt_traj.positions_m), 1, 1))
+        poses[:, :3, :3] = gt_traj.rotations
+        poses[:, :3, 3] = gt_traj.positions_m
+    elif dataset.gt_poses is not None:
+        poses = dataset.gt_poses
+    if poses is None or frames == 0:
+        return None
+    path = out / "gt_poses_kitti.txt"
+    write_poses_kitti(path, rebase(poses[first:last]))
+    return path
+
+
 def rebase(poses):
     """Poses relative to the first one: the run's world frame is the first processed scan."""
-    import numpy as np
-
     return np.linalg.inv(poses[0]) @ poses
 
 
