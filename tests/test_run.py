@@ -130,3 +130,13 @@ def test_python_api_process_trajectory_map():
         assert T.shape == (4, 4)
     assert pipe.trajectory().shape == (3, 4, 4)
     assert pipe.map().shape[1] == 3 and len(pipe.map()) > 1000
+
+
+def test_real_orchard_capture_standing_still(tmp_path):
+    """The MTLS orchard platform stands still during its 20 VLP-16 frames (SOURCE.md)."""
+    out = tmp_path / "orchard"
+    argv = ["run", str(DATA / "orchard-vlp16-mtls"), "--out", str(out), "--quiet", "--no-report"]
+    assert main(argv) == 0
+    poses = read_poses(out / "poses_kitti.txt").poses
+    assert len(poses) == 20
+    assert np.linalg.norm(poses[:, :3, 3], axis=1).max() < 0.05
