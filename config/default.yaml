@@ -36,16 +36,44 @@ frontend:
   range_image:
     elevation_tolerance_rad: 0.035
 
-# Stages 8-9 (loop_closure.hpp): method none|icp|gicp|fn|...; the nearest keyframe within
-# search_radius_m and older than time_gap_s is registered against the keyframes around it and
-# accepted under fitness_gate_m2 (LeGO-LOAM: 7 m, 30 s, +-25 keyframes, 0.3).
+# Stage 7 (dynamic_removal.hpp, paper step 2): a keyframe cluster is dynamic when few of its
+# points have support in the loop clouds of the latest submap_keyframes keyframes and many lie
+# where the previous keyframe saw through; it is removed (with the edge/planar features within
+# feature_radius_m) from what enters the map and loop registration.
+dynamic_removal:
+  enabled: true
+  feature_radius_m: 0.3
+  max_support_ratio: 0.3
+  min_cluster_points: 10
+  min_free_ratio: 0.3
+  see_through_margin_m: 0.6
+  submap_keyframes: 10
+  support_radius_m: 0.3
+
+# Stages 8-9 (loop_closure.hpp): method none|icp|gicp|fn|...; candidates distance|descriptor|both.
+# distance: the nearest keyframe within search_radius_m and older than time_gap_s (LeGO-LOAM:
+# 7 m, 30 s, +-25 keyframes, 0.3); descriptor: the Scan Context match older than time_gap_s
+# within descriptor_max_distance, for drift beyond the radius. Each is registered against the
+# keyframes around it and accepted under fitness_gate_m2, min_inlier_ratio, and when it moves
+# the estimate by at most agreement_allowance_m + agreement_drift_ratio * distance travelled.
 loop:
+  agreement_allowance_m: 2.0
+  agreement_drift_ratio: 0.1
+  candidates: distance
+  descriptor_max_distance: 0.3
   fitness_gate_m2: 0.3
   max_correspondence_distance_m: 2.0
   max_iterations: 64
   method: fn
   min_inlier_ratio: 0.3
   min_interval_s: 1.0
+  scan_context:
+    lidar_height_m: 2.0
+    max_radius_m: 60.0
+    ring_key_candidates: 10
+    rings: 20
+    search_ratio: 0.1
+    sectors: 60
   search_radius_m: 7.0
   target_half_window: 25
   target_voxel_m: 0.4

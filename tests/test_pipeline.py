@@ -21,9 +21,16 @@ TRUNK_RADIUS_M = 0.25
 MOUNT_HEIGHT_M = 1.0
 
 
-def _ray_hits(origin: np.ndarray, dirs: np.ndarray) -> np.ndarray:
-    """Range along each unit ray (inf: no hit) from a world-frame origin."""
+def _ray_hits(origin: np.ndarray, dirs: np.ndarray, boxes=()) -> np.ndarray:
+    """Range along each unit ray (inf: no hit) from a world-frame origin; boxes: extra
+    axis-aligned (lo, hi) boxes in the world frame."""
     best = np.full(len(dirs), np.inf)
+    safe = np.where(np.abs(dirs) > 1e-12, dirs, 1e-12)
+    for lo, hi in boxes:  # slab test
+        ta, tb = (np.asarray(lo) - origin) / safe, (np.asarray(hi) - origin) / safe
+        t0 = np.minimum(ta, tb).max(1)
+        t1 = np.maximum(ta, tb).min(1)
+        best = np.fmin(best, np.where((t0 <= t1) & (t0 > 0), t0, np.inf))
     ground = -(origin[2] + MOUNT_HEIGHT_M) / np.where(dirs[:, 2] < -1e-9, dirs[:, 2], np.nan)
     best = np.fmin(best, np.where(ground > 0, ground, np.inf))
     for axis, bound in ((0, 30.0), (0, -30.0), (1, 20.0), (1, -20.0)):
@@ -43,13 +50,13 @@ def _ray_hits(origin: np.ndarray, dirs: np.ndarray) -> np.ndarray:
     return best
 
 
-def _scan(T_world_lidar: np.ndarray, sensor, rng) -> np.ndarray:
+def _scan(T_world_lidar: np.ndarray, sensor, rng, boxes=()) -> np.ndarray:
     el = sensor.vertical_angles_rad[:, None]
     az = np.linspace(-np.pi, np.pi, sensor.columns, endpoint=False)[None, :]
     dirs = np.stack(
         [np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el) * np.ones_like(az)], -1
     ).reshape(-1, 3)
-    r = _ray_hits(T_world_lidar[:3, 3], dirs @ T_world_lidar[:3, :3].T)
+    r = _ray_hits(T_world_lidar[:3, 3], dirs @ T_world_lidar[:3, :3].T, boxes)
     ok = np.isfinite(r) & (r < 80.0)
     r = r[ok] + rng.normal(0.0, 0.01, ok.sum())
     return dirs[ok] * r[:, None]
@@ -62,12 +69,13 @@ def _pose(x: float, y: float, yaw: float) -> np.ndarray:
     return T
 
 
-def _drive(pipeline: Pipeline, poses: list[np.ndarray], period_s: float = 0.1):
+def _drive(pipeline: Pipeline, poses: list[np.ndarray], period_s: float = 0.1, boxes_at=None):
     rng = np.random.default_rng(0)
     sensor = pipeline.sensor
     T0_inv = np.linalg.inv(poses[0])
     for i, T in enumerate(poses):
-        pipeline.process(_scan(T, sensor, rng), i * period_s)
+        boxes = boxes_at(i) if boxes_at else ()
+        pipeline.process(_scan(T, sensor, rng, boxes), i * period_s)
     return np.array([T0_inv @ T for T in poses])  # ground truth in the first scan's frame
 
 
@@ -180,3 +188,66 @@ def test_loop_is_detected_registered_and_closed():
     err = np.linalg.norm(p.trajectory()[:, :3, 3] - gt[:, :3, 3], axis=1)
     assert err.max() < 0.2, err.max()
     assert load_preset("vlp16").rows == 16
+
+
+# --- dynamic-object removal ------------------------------------------------------------------
+
+PERSON_HALF_M = np.array([0.25, 0.25])
+PERSON_Z_M = (-MOUNT_HEIGHT_M, 0.75)
+STATIC_BOX_XY = np.array([-7.0, -2.5])
+
+
+def _person_xy(i: int) -> np.ndarray:
+    return np.array([-3.0, 4.5 - 0.12 * i])  # crossing ahead of the robot at 1.2 m/s
+
+
+def _box(xy: np.ndarray):
+    lo = (*(xy - PERSON_HALF_M), PERSON_Z_M[0])
+    hi = (*(xy + PERSON_HALF_M), PERSON_Z_M[1])
+    return lo, hi
+
+
+def _points_near(points: np.ndarray, xy: np.ndarray, margin_m: float, min_z_m: float) -> np.ndarray:
+    """Mask of points (absolute frame) within margin_m of the box at xy and above min_z_m."""
+    d = np.abs(points[:, :2] - xy) - PERSON_HALF_M
+    return (d.max(1) <= margin_m) & (points[:, 2] > min_z_m)
+
+
+def test_dynamic_removal_removes_a_moving_box_and_keeps_a_static_one():
+    n = 36
+    poses = _straight(n)
+    boxes_at = lambda i: [_box(_person_xy(i)), _box(STATIC_BOX_XY)]  # noqa: E731
+    runs = {}
+    for enabled in (True, False):
+        p = Pipeline(
+            {"loop": {"method": "none"}, "dynamic_removal": {"enabled": enabled}}, sensor="vlp16"
+        )
+        _drive(p, poses, boxes_at=boxes_at)
+        runs[enabled] = p
+    p = runs[True]
+    removed = p.removed_dynamic_points()
+    assert removed and p.stats()["dynamic_points_removed"] == sum(len(r) for _, r in removed)
+    assert runs[False].stats()["dynamic_points_removed"] == 0
+    for i, pts in removed:  # in the scan's LiDAR frame: back to the absolute frame by the truth
+        world = pts @ poses[i][:3, :3].T + poses[i][:3, 3]
+        # The person's cluster, including the few ground pixels at its feet it absorbed.
+        assert _points_near(world, _person_xy(i), 0.6, -np.inf).mean() > 0.97, i
+        above = world[:, 2] > PERSON_Z_M[0] + 0.1
+        assert _points_near(world[above], _person_xy(i), 0.3, -np.inf).mean() > 0.95, i
+        assert not _points_near(world, STATIC_BOX_XY, 0.6, -np.inf).any(), i
+    # Removed from the map: the person's trail (all but its first keyframe, which had nothing
+    # to compare with), while the static box stays.
+    T0 = poses[0]
+    maps = {k: r.map() @ T0[:3, :3].T + T0[:3, 3] for k, r in runs.items()}
+    first_kf = p.keyframe_scans()[1] - 1  # the person's position before the second keyframe
+
+    def trail(cloud: np.ndarray) -> int:
+        along = (cloud[:, 1] < _person_xy(first_kf)[1] - 0.3) & (cloud[:, 1] > _person_xy(n)[1])
+        band = (np.abs(cloud[:, 0] - _person_xy(0)[0]) < 0.5) & (cloud[:, 2] > PERSON_Z_M[0] + 0.2)
+        return int((along & band).sum())
+
+    assert trail(maps[False]) > 50
+    assert trail(maps[True]) < 0.2 * trail(maps[False]), (trail(maps[True]), trail(maps[False]))
+    above_ground = PERSON_Z_M[0] + 0.2
+    static = [int(_points_near(m, STATIC_BOX_XY, 0.2, above_ground).sum()) for m in maps.values()]
+    assert static[0] >= 0.9 * static[1] > 0, static

@@ -103,4 +103,53 @@ std::vector<bool> DynamicObjectFilter::find_dynamic(const PointCloud& points_lid
   return dynamic;
 }
 
+namespace {
+
+/// Keeps the points of `cloud` (and their rows) farther than radius_m from every removed point.
+void drop_near(const KdTree& removed_tree, double radius_m, PointCloud& cloud,
+               std::vector<int>& rows) {
+  const bool with_rows = rows.size() == cloud.size();
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    std::size_t nn;
+    double d2;
+    if (removed_tree.nearest(cloud[i], nn, d2) && d2 <= radius_m * radius_m) continue;
+    cloud[kept] = cloud[i];
+    if (with_rows) rows[kept] = rows[i];
+    ++kept;
+  }
+  cloud.resize(kept);
+  if (with_rows) rows.resize(kept);
+}
+
+}  // namespace
+
+ScanFeatures remove_dynamic_points(const ScanFeatures& features,
+                                   const std::vector<bool>& dynamic_segmented,
+                                   double feature_radius_m, PointCloud& removed) {
+  if (dynamic_segmented.size() != features.segmented.size()) {
+    throw InvalidInput("dynamic removal: one flag per segmented point is needed");
+  }
+  removed.clear();
+  ScanFeatures out = features;
+  out.segmented.clear();
+  out.segmented_label.clear();
+  const bool with_labels = features.segmented_label.size() == features.segmented.size();
+  for (std::size_t i = 0; i < features.segmented.size(); ++i) {
+    if (dynamic_segmented[i]) {
+      removed.push_back(features.segmented[i]);
+      continue;
+    }
+    out.segmented.push_back(features.segmented[i]);
+    if (with_labels) out.segmented_label.push_back(features.segmented_label[i]);
+  }
+  if (removed.empty()) return out;
+  // Features are picked from the same segmented range image, so a moving object's edges and
+  // surfaces lie on (or next to) its removed points.
+  const KdTree tree(removed);
+  drop_near(tree, feature_radius_m, out.edge_less_sharp, out.edge_less_sharp_row);
+  drop_near(tree, feature_radius_m, out.planar_less_flat, out.planar_less_flat_row);
+  return out;
+}
+
 }  // namespace legofn

@@ -1,5 +1,6 @@
 #include "legofn/loop_closure.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 
@@ -21,16 +22,30 @@ std::string format(const char* fmt, double a, double b) {
   return buf;
 }
 
+/// Path length along the keyframe estimates between two keyframes.
+double travelled_m(const std::vector<Keyframe>& keyframes, int from, int to) {
+  double sum = 0.0;
+  for (int i = std::min(from, to); i < std::max(from, to); ++i)
+    sum += (keyframes[static_cast<size_t>(i + 1)].T_world_lidar.translation() -
+            keyframes[static_cast<size_t>(i)].T_world_lidar.translation())
+               .norm();
+  return sum;
+}
+
 }  // namespace
 
 std::string LoopCloser::rejection(const registration::RegistrationResult& r,
-                                  std::size_t source_size) const {
+                                  std::size_t source_size, double correction_m,
+                                  double allowed_m) const {
   const double inlier_ratio = static_cast<double>(r.num_inliers) / static_cast<double>(source_size);
   if (!r.converged) return "registration did not converge";
   if (r.fitness >= config_.fitness_gate_m2)
     return format("fitness %.3f m^2 >= gate %.3f", r.fitness, config_.fitness_gate_m2);
   if (inlier_ratio < config_.min_inlier_ratio)
     return format("inlier ratio %.2f < %.2f", inlier_ratio, config_.min_inlier_ratio);
+  if (correction_m > allowed_m)
+    return format("disagrees with odometry: correction %.2f m > allowed %.2f m", correction_m,
+                  allowed_m);
   return "";
 }
 
@@ -50,57 +65,127 @@ LoopConstraint LoopCloser::constraint(const registration::RegistrationResult& r,
 }
 
 LoopCloser::LoopCloser(const LoopConfig& config, RegisterFn register_fn)
-    : config_(config), register_(std::move(register_fn)) {
+    : config_(config), register_(std::move(register_fn)), descriptors_(config.scan_context) {
   if (!register_) throw InvalidInput("loop closure: no registration function");
   if (config_.search_radius_m <= 0.0 || config_.time_gap_s < 0.0 || config_.fitness_gate_m2 <= 0.0)
     throw InvalidInput("loop closure: search_radius_m and fitness_gate_m2 must be positive");
+  if (config_.candidates != "distance" && config_.candidates != "descriptor" &&
+      config_.candidates != "both")
+    throw InvalidInput("loop closure: unknown candidates '" + config_.candidates +
+                       "' (distance, descriptor, both)");
+  if (config_.agreement_allowance_m < 0.0 || config_.agreement_drift_ratio < 0.0)
+    throw InvalidInput(
+        "loop closure: agreement_allowance_m and agreement_drift_ratio must be >= 0");
 }
 
-std::optional<LoopAttempt> LoopCloser::try_close(const std::vector<Keyframe>& keyframes,
-                                                 int query) {
-  const auto match =
-      find_loop_candidate(keyframes, query, config_.search_radius_m, config_.time_gap_s);
-  if (!match) return std::nullopt;
+std::vector<LoopCloser::Candidate> LoopCloser::find_candidates(
+    const std::vector<Keyframe>& keyframes, int query) {
+  std::vector<Candidate> out;
   const Keyframe& q = keyframes[static_cast<size_t>(query)];
-  const Keyframe& m = keyframes[static_cast<size_t>(*match)];
-  if (last_attempt_s_ && q.timestamp_s - *last_attempt_s_ < config_.min_interval_s)
-    return std::nullopt;
-  last_attempt_s_ = q.timestamp_s;
+  if (config_.candidates != "descriptor") {
+    if (auto match =
+            find_loop_candidate(keyframes, query, config_.search_radius_m, config_.time_gap_s)) {
+      Candidate c;
+      c.match = *match;
+      c.source = "distance";
+      // The drifted estimate is the guess, which the registration corrects.
+      c.T_match_query_guess =
+          keyframes[static_cast<size_t>(*match)].T_world_lidar.inverse() * q.T_world_lidar;
+      out.push_back(c);
+    }
+  }
+  if (config_.candidates != "distance") {
+    // Every keyframe gets its descriptor, in order, so database index = keyframe index.
+    while (descriptors_.size() <= static_cast<std::size_t>(query))
+      descriptors_.add(keyframes[descriptors_.size()].loop_cloud);
+    // Keyframes are in time order: the first `older` of them are beyond the time gap.
+    int older = 0;
+    while (older < query &&
+           q.timestamp_s - keyframes[static_cast<size_t>(older)].timestamp_s > config_.time_gap_s)
+      ++older;
+    const ScanContextMatch m = descriptors_.query(q.loop_cloud, older);
+    const bool duplicate = !out.empty() && out.front().match == m.index;
+    if (m.index >= 0 && m.distance <= config_.descriptor_max_distance && !duplicate) {
+      Candidate c;
+      c.match = m.index;
+      c.source = "descriptor";
+      c.descriptor_distance = m.distance;
+      // Same place, so no translation; the descriptor's column shift gives the heading.
+      c.T_match_query_guess = Pose(Eigen::AngleAxisd(m.yaw_rad, Vec3::UnitZ()));
+      out.push_back(c);
+    }
+  }
+  return out;
+}
 
+std::vector<LoopAttempt> LoopCloser::try_close(const std::vector<Keyframe>& keyframes, int query) {
+  if (query < 0 || query >= static_cast<int>(keyframes.size()))
+    throw InvalidInput("loop closure: query keyframe out of range");
+  const std::vector<Candidate> candidates = find_candidates(keyframes, query);
+  const Keyframe& q = keyframes[static_cast<size_t>(query)];
+  if (candidates.empty() ||
+      (last_attempt_s_ && q.timestamp_s - *last_attempt_s_ < config_.min_interval_s))
+    return {};
+  last_attempt_s_ = q.timestamp_s;
+  std::vector<LoopAttempt> attempts;
+  for (const Candidate& c : candidates) {
+    attempts.push_back(register_candidate(keyframes, query, c));
+    if (attempts.back().event.accepted) break;
+  }
+  return attempts;
+}
+
+LoopAttempt LoopCloser::register_candidate(const std::vector<Keyframe>& keyframes, int query,
+                                           const Candidate& candidate) const {
   const auto start = std::chrono::steady_clock::now();
+  const Keyframe& q = keyframes[static_cast<size_t>(query)];
+  const Keyframe& m = keyframes[static_cast<size_t>(candidate.match)];
   LoopAttempt attempt;
   LoopEvent& ev = attempt.event;
   ev.query_scan = q.scan_index;
   ev.match_scan = m.scan_index;
   ev.method = config_.method;
+  ev.candidate = candidate.source;
+  const std::string tag = candidate.source == "descriptor"
+                              ? format("descriptor %.3f: ", candidate.descriptor_distance, 0.0)
+                              : std::string("distance: ");
 
-  // Target: the keyframes around the match, in the match's LiDAR frame; the guess is the
-  // drifted estimate, which the registration corrects.
+  // Target: the keyframes around the match, in the match's LiDAR frame.
   const Pose T_match_world = m.T_world_lidar.inverse();
-  const PointCloud target = merge_keyframes(
-      keyframes, *match - config_.target_half_window, *match + config_.target_half_window,
-      KeyframeCloud::kLoop, T_match_world, config_.target_voxel_m);
+  const PointCloud target =
+      merge_keyframes(keyframes, candidate.match - config_.target_half_window,
+                      candidate.match + config_.target_half_window, KeyframeCloud::kLoop,
+                      T_match_world, config_.target_voxel_m);
   registration::RegistrationOptions options;
-  options.T_target_source_guess = T_match_world * q.T_world_lidar;
+  options.T_target_source_guess = candidate.T_match_query_guess;
   options.max_correspondence_distance_m = config_.max_correspondence_distance_m;
   options.max_iterations = config_.max_iterations;
   options.downsampling_resolution_m = 0.0;  // both clouds are downsampled already
 
   if (q.loop_cloud.size() < kMinCloudPoints || target.size() < kMinCloudPoints) {
-    ev.reason = "too few points in source or target";
+    ev.reason = tag + "too few points in source or target";
   } else {
     try {
       const registration::RegistrationResult r = register_(q.loop_cloud, target, options);
       ev.fitness = r.fitness;
       ev.inliers = r.num_inliers;
-      ev.reason = rejection(r, q.loop_cloud.size());
+      // Agreement with odometry: how far the loop moves the query from its current estimate.
+      const Pose T_match_query_now = T_match_world * q.T_world_lidar;
+      const double correction_m =
+          (T_match_query_now.inverse() * r.T_target_source).translation().norm();
+      const double allowed_m =
+          config_.agreement_allowance_m +
+          config_.agreement_drift_ratio * travelled_m(keyframes, candidate.match, query);
+      ev.reason = rejection(r, q.loop_cloud.size(), correction_m, allowed_m);
       ev.accepted = ev.reason.empty();
       if (ev.accepted) {
-        ev.reason = format("fitness %.3f m^2 < gate %.3f", r.fitness, config_.fitness_gate_m2);
-        attempt.constraint = constraint(r, query, *match);
+        ev.reason = format("fitness %.3f m^2 < gate %.3f", r.fitness, config_.fitness_gate_m2) +
+                    format(", correction %.2f m <= %.2f m", correction_m, allowed_m);
+        attempt.constraint = constraint(r, query, candidate.match);
       }
+      ev.reason = tag + ev.reason;
     } catch (const InvalidInput& e) {  // a degenerate cloud is a failed loop, not a failed run
-      ev.reason = std::string("registration failed: ") + e.what();
+      ev.reason = tag + "registration failed: " + e.what();
     }
   }
   ev.time_ms =

@@ -34,15 +34,46 @@ Pipeline::Pipeline(const SensorModel& sensor, const PipelineConfig& config)
       frontend_(sensor, config.frontend),
       odometry_(config.odometry),
       loop_closer_(make_loop_closer(config.loop)),
-      graph_(config.pose_graph) {
+      graph_(config.pose_graph),
+      dynamic_filter_(sensor, config.dynamic_removal) {
   if (config_.mapping.submap_keyframes < 1)
     throw InvalidInput("pipeline: mapping.submap_keyframes must be >= 1");
   if (config_.loop.method != "none" && config_.mapping.keyframes.loop_voxel_m <= 0.0)
     throw InvalidInput("pipeline: loop closure needs mapping.keyframes.loop_voxel_m > 0");
+  const DynamicRemovalConfig& dr = config_.dynamic_removal;
+  if (dr.enabled && (config_.mapping.keyframes.loop_voxel_m <= 0.0 || dr.submap_keyframes < 1))
+    throw InvalidInput(
+        "pipeline: dynamic removal needs mapping.keyframes.loop_voxel_m > 0 and "
+        "dynamic_removal.submap_keyframes >= 1");
 }
 
-ScanFeatures Pipeline::filter_dynamic_objects(const ScanFeatures& features) const {
-  return features;  // paper step 2 (design stage 7) plugs in here
+ScanFeatures Pipeline::filter_dynamic_objects(const ScanFeatures& features, int scan_index,
+                                              const Pose& T_world_lidar, FrameResult& result) {
+  const DynamicRemovalConfig& dr = config_.dynamic_removal;
+  if (!dr.enabled) return features;
+  PointCloud previous_points = std::move(previous_keyframe_points_);
+  previous_keyframe_points_ = features.ground;
+  previous_keyframe_points_.insert(previous_keyframe_points_.end(), features.segmented.begin(),
+                                   features.segmented.end());
+  if (keyframes_.empty()) return features;  // nothing seen before: no evidence of motion
+
+  // Support: the static map around us, i.e. the (already filtered) loop clouds of the latest
+  // keyframes in the world frame. Free space: the previous keyframe's range image.
+  const int last = static_cast<int>(keyframes_.size()) - 1;
+  const PointCloud submap_world = merge_keyframes(keyframes_, last - dr.submap_keyframes + 1, last,
+                                                  KeyframeCloud::kLoop, Pose::Identity(), 0.0);
+  const KdTree submap_tree(submap_world);
+  const std::vector<bool> dynamic =
+      dynamic_filter_.find_dynamic(features.segmented, features.segmented_label, T_world_lidar,
+                                   &submap_tree, previous_points, keyframes_.back().T_world_lidar);
+  RemovedPoints removed;
+  removed.scan_index = scan_index;
+  ScanFeatures kept =
+      remove_dynamic_points(features, dynamic, dr.feature_radius_m, removed.points_lidar);
+  result.dynamic_points = static_cast<int>(removed.points_lidar.size());
+  total_dynamic_points_ += removed.points_lidar.size();
+  if (!removed.points_lidar.empty()) removed_.push_back(std::move(removed));
+  return kept;
 }
 
 FrameResult Pipeline::process(const Scan& scan) {
@@ -118,8 +149,9 @@ FrameResult Pipeline::process(const Scan& scan) {
 bool Pipeline::add_keyframe(const ScanFeatures& features, int scan_index, double timestamp_s,
                             const Pose& T_world_lidar, FrameResult& result) {
   auto lap = Clock::now();
-  keyframes_.push_back(make_keyframe(filter_dynamic_objects(features), scan_index, timestamp_s,
-                                     T_world_lidar, config_.mapping.keyframes));
+  const ScanFeatures kept = filter_dynamic_objects(features, scan_index, T_world_lidar, result);
+  keyframes_.push_back(
+      make_keyframe(kept, scan_index, timestamp_s, T_world_lidar, config_.mapping.keyframes));
   const int node = graph_.add_node(T_world_lidar);
   if (node > 0)
     graph_.add_odometry_edge(node - 1, node, graph_.pose(node - 1).inverse() * T_world_lidar);
@@ -127,16 +159,17 @@ bool Pipeline::add_keyframe(const ScanFeatures& features, int scan_index, double
 
   bool optimised = false;
   if (loop_closer_) {
-    if (auto attempt = loop_closer_->try_close(keyframes_, node)) {
-      loop_events_.push_back(attempt->event);
-      if (attempt->constraint) {
-        const LoopConstraint& c = *attempt->constraint;
+    bool accepted = false;
+    for (const LoopAttempt& attempt : loop_closer_->try_close(keyframes_, node)) {
+      loop_events_.push_back(attempt.event);
+      if (attempt.constraint) {
+        const LoopConstraint& c = *attempt.constraint;
         graph_.add_loop_edge(c.match_keyframe, c.query_keyframe, c.T_match_query, c.information);
+        accepted = true;
       }
     }
     result.times.loop_ms = ms_since(lap);
-    if (!loop_events_.empty() && loop_events_.back().accepted &&
-        loop_events_.back().query_scan == scan_index) {
+    if (accepted) {
       optimised = graph_.optimize();
       if (optimised)
         for (size_t i = 0; i < keyframes_.size(); ++i)

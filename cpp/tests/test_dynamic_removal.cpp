@@ -113,3 +113,27 @@ TEST(DynamicRemoval, LabelCountMismatchThrows) {
   EXPECT_THROW(f.find_dynamic({Vec3(1, 0, 0)}, {}, Pose::Identity(), nullptr, {}, Pose::Identity()),
                legofn::InvalidInput);
 }
+
+TEST(DynamicRemoval, RemovesFlaggedPointsAndTheFeaturesOnThem) {
+  legofn::ScanFeatures f;
+  f.segmented = {Vec3(5, 0, 0), Vec3(5, 0.1, 0), Vec3(10, 3, 0), Vec3(10, 3.1, 0)};
+  f.segmented_label = {1, 1, 2, 2};
+  f.edge_less_sharp = {Vec3(5.05, 0.05, 0), Vec3(10, 3.05, 0)};  // on the mover, on the wall
+  f.edge_less_sharp_row = {3, 4};
+  f.planar_less_flat = {Vec3(5, 0, -0.2), Vec3(5, 2, -1)};  // at the mover's feet, elsewhere
+  f.planar_less_flat_row = {0, 1};
+  f.edge_sharp = f.edge_less_sharp;  // odometry-only sets are left alone
+  PointCloud removed;
+  const auto kept = legofn::remove_dynamic_points(f, {true, true, false, false}, 0.3, removed);
+  ASSERT_EQ(removed.size(), 2u);
+  EXPECT_TRUE(removed[0].isApprox(Vec3(5, 0, 0)));
+  ASSERT_EQ(kept.segmented.size(), 2u);
+  EXPECT_EQ(kept.segmented_label, (std::vector<int>{2, 2}));
+  ASSERT_EQ(kept.edge_less_sharp.size(), 1u);
+  EXPECT_TRUE(kept.edge_less_sharp[0].isApprox(Vec3(10, 3.05, 0)));
+  EXPECT_EQ(kept.edge_less_sharp_row, (std::vector<int>{4}));
+  ASSERT_EQ(kept.planar_less_flat.size(), 1u);
+  EXPECT_EQ(kept.planar_less_flat_row, (std::vector<int>{1}));
+  EXPECT_EQ(kept.edge_sharp.size(), 2u);
+  EXPECT_THROW(legofn::remove_dynamic_points(f, {true}, 0.3, removed), legofn::InvalidInput);
+}

@@ -107,26 +107,129 @@ TEST(LoopCloser, RegistersAgainstTargetSubMapAndGatesOnFitness) {
   const auto match = find_loop_candidate(kfs, query, config.search_radius_m, config.time_gap_s);
   ASSERT_TRUE(match.has_value());
   T_true = w.truth[*match].inverse() * w.truth[query];
-  const auto attempt = closer.try_close(kfs, query);
-  ASSERT_TRUE(attempt.has_value());
-  EXPECT_TRUE(attempt->event.accepted) << attempt->event.reason;
-  ASSERT_TRUE(attempt->constraint.has_value());
-  EXPECT_EQ(attempt->constraint->match_keyframe, *match);
-  EXPECT_TRUE(attempt->constraint->T_match_query.isApprox(T_true));
-  EXPECT_EQ(attempt->event.query_scan, query);
+  const auto attempts = closer.try_close(kfs, query);
+  ASSERT_EQ(attempts.size(), 1u);
+  const LoopAttempt& attempt = attempts.front();
+  EXPECT_TRUE(attempt.event.accepted) << attempt.event.reason;
+  EXPECT_EQ(attempt.event.candidate, "distance");
+  ASSERT_TRUE(attempt.constraint.has_value());
+  EXPECT_EQ(attempt.constraint->match_keyframe, *match);
+  EXPECT_TRUE(attempt.constraint->T_match_query.isApprox(T_true));
+  EXPECT_EQ(attempt.event.query_scan, query);
 
   // Within min_interval_s of the last attempt: no new attempt.
-  EXPECT_FALSE(closer.try_close(kfs, query).has_value());
+  EXPECT_TRUE(closer.try_close(kfs, query).empty());
   EXPECT_EQ(calls, 1);
 
   // A wrong answer scores a high fitness and is rejected, with the reason.
   LoopCloser closer2(config, oracle);
   T_true.translation() += Vec3(3.0, 0.0, 0.0);
   const auto bad = closer2.try_close(kfs, query);
-  ASSERT_TRUE(bad.has_value());
-  EXPECT_FALSE(bad->event.accepted);
-  EXPECT_FALSE(bad->constraint.has_value());
-  EXPECT_NE(bad->event.reason.find("fitness"), std::string::npos);
+  ASSERT_EQ(bad.size(), 1u);
+  EXPECT_FALSE(bad.front().event.accepted);
+  EXPECT_FALSE(bad.front().constraint.has_value());
+  EXPECT_NE(bad.front().event.reason.find("fitness"), std::string::npos);
+}
+
+TEST(LoopCloser, OdometryAgreementRejectsAWildlyWrongRegistration) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-30.0, 30.0);
+  World w;
+  for (int i = 0; i < 400; ++i) w.points.push_back(Vec3(u(rng), u(rng), 0.1 * u(rng)));
+  for (const auto& kf : circle_keyframes(8.0, 55)) w.truth.push_back(kf.T_world_lidar);
+  const auto kfs = observed_keyframes(w);
+  const int query = static_cast<int>(kfs.size()) - 1;
+  // A registration that claims a perfect fit 15 m away from where odometry puts the query
+  // (about 50 m travelled since the match: 2 m + 10% = 7 m allowed).
+  Pose T_claimed = Pose::Identity();
+  RegisterFn liar = [&](const PointCloud& src, const PointCloud&,
+                        const registration::RegistrationOptions& opt) {
+    registration::RegistrationResult r;
+    r.converged = true;
+    T_claimed = opt.T_target_source_guess;
+    T_claimed.translation() += Vec3(0.0, 15.0, 0.0);
+    r.T_target_source = T_claimed;
+    r.fitness = 0.01;
+    r.num_inliers = src.size();
+    return r;
+  };
+  LoopConfig config;
+  LoopCloser closer(config, liar);
+  const auto attempts = closer.try_close(kfs, query);
+  ASSERT_EQ(attempts.size(), 1u);
+  EXPECT_FALSE(attempts.front().event.accepted);
+  EXPECT_FALSE(attempts.front().constraint.has_value());
+  EXPECT_NE(attempts.front().event.reason.find("odometry"), std::string::npos)
+      << attempts.front().event.reason;
+
+  // A looser allowance (the drift odometry could have) lets the same claim through.
+  config.agreement_allowance_m = 0.0;
+  config.agreement_drift_ratio = 0.35;  // 17.5 m allowed: the 15 m claim passes
+  LoopCloser lenient(config, liar);
+  const auto ok = lenient.try_close(kfs, query);
+  ASSERT_EQ(ok.size(), 1u);
+  EXPECT_TRUE(ok.front().event.accepted) << ok.front().event.reason;
+}
+
+TEST(LoopCloser, DescriptorFindsTheRevisitUnderDriftBeyondTheRadius) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-40.0, 40.0);
+  World w;
+  for (int i = 0; i < 4000; ++i) w.points.push_back(Vec3(u(rng), u(rng), 0.05 * u(rng)));
+  const double radius_m = 20.0;
+  const int lap = static_cast<int>(std::round(2 * M_PI * radius_m));
+  for (const auto& kf : circle_keyframes(radius_m, lap + 3)) w.truth.push_back(kf.T_world_lidar);
+  const int query = lap + 2;
+  // The robot turned on the spot before the revisit: the descriptor has to find the heading.
+  const double turn_rad = 1.2;
+  w.truth[query].linear() =
+      w.truth[query].linear() * Eigen::AngleAxisd(turn_rad, Vec3::UnitZ()).toRotationMatrix();
+  auto kfs = observed_keyframes(w);
+  // Drift: 9 m outwards, beyond the 7 m radius from every keyframe of the first lap.
+  kfs[query].T_world_lidar.translation() *= (radius_m + 9.0) / radius_m;
+  LoopConfig config;
+  ASSERT_FALSE(
+      find_loop_candidate(kfs, query, config.search_radius_m, config.time_gap_s).has_value());
+  config.target_voxel_m = 0.0;
+
+  // The true revisit: the first-lap keyframe nearest to the query's true position.
+  int match = 0;
+  for (int i = 0; i < 10; ++i)
+    if ((w.truth[i].translation() - w.truth[query].translation()).norm() <
+        (w.truth[match].translation() - w.truth[query].translation()).norm())
+      match = i;
+  // Oracle registration: the true answer, scored honestly against the target it was given
+  // (a target around the wrong keyframe fails the fitness gate).
+  Pose guess = Pose::Identity();
+  RegisterFn oracle = [&](const PointCloud& src, const PointCloud& tgt,
+                          const registration::RegistrationOptions& opt) {
+    guess = opt.T_target_source_guess;
+    registration::RegistrationResult r;
+    r.converged = true;
+    r.T_target_source = w.truth[match].inverse() * w.truth[query];
+    r.fitness = mean_sq_nn(src, tgt, r.T_target_source);
+    r.num_inliers = src.size();
+    return r;
+  };
+  config.candidates = "distance";
+  EXPECT_TRUE(LoopCloser(config, oracle).try_close(kfs, query).empty());
+
+  for (const std::string candidates : {"descriptor", "both"}) {
+    config.candidates = candidates;
+    LoopCloser closer(config, oracle);
+    const auto attempts = closer.try_close(kfs, query);
+    ASSERT_EQ(attempts.size(), 1u) << candidates;
+    const LoopEvent& ev = attempts.front().event;
+    EXPECT_EQ(ev.candidate, "descriptor");
+    EXPECT_EQ(ev.match_scan, match) << ev.reason;
+    EXPECT_TRUE(ev.accepted) << ev.reason;
+    // The guess: no translation, the heading from the descriptor's column shift.
+    EXPECT_LT(guess.translation().norm(), 1e-9);
+    const Pose T_true = w.truth[match].inverse() * w.truth[query];
+    const double heading_error_rad =
+        Eigen::AngleAxisd(guess.linear().transpose() * T_true.linear()).angle();
+    EXPECT_LT(heading_error_rad, 0.15);  // one 6-degree sector plus the 1 m of arc
+  }
 }
 
 }  // namespace

@@ -31,6 +31,7 @@ py::dict frame_to_dict(const FrameResult& r) {
   d["too_few_points"] = r.too_few_points;
   d["loop_closed"] = r.loop_closed;
   d["num_points"] = r.num_points;
+  d["dynamic_points"] = r.dynamic_points;
   d["times_ms"] = times;
   return d;
 }
@@ -40,6 +41,7 @@ py::dict loop_to_dict(const LoopEvent& e) {
   d["query"] = e.query_scan;
   d["match"] = e.match_scan;
   d["method"] = e.method;
+  d["candidate"] = e.candidate;
   d["fitness"] = e.fitness;
   d["inliers"] = e.inliers;
   d["accepted"] = e.accepted;
@@ -137,10 +139,22 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(M, convergence_translation_m)
       .LEGOFN_FIELD(M, convergence_rotation_rad)
       .LEGOFN_FIELD(M, min_correspondences);
+  using SC = ScanContextConfig;
+  py::class_<SC>(m, "ScanContextConfig")
+      .def(py::init<>())
+      .LEGOFN_FIELD(SC, rings)
+      .LEGOFN_FIELD(SC, sectors)
+      .LEGOFN_FIELD(SC, max_radius_m)
+      .LEGOFN_FIELD(SC, lidar_height_m)
+      .LEGOFN_FIELD(SC, ring_key_candidates)
+      .LEGOFN_FIELD(SC, search_ratio);
   using L = LoopConfig;
   py::class_<L>(m, "LoopConfig")
       .def(py::init<>())
       .LEGOFN_FIELD(L, method)
+      .LEGOFN_FIELD(L, candidates)
+      .LEGOFN_FIELD(L, scan_context)
+      .LEGOFN_FIELD(L, descriptor_max_distance)
       .LEGOFN_FIELD(L, search_radius_m)
       .LEGOFN_FIELD(L, time_gap_s)
       .LEGOFN_FIELD(L, min_interval_s)
@@ -150,7 +164,20 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(L, min_inlier_ratio)
       .LEGOFN_FIELD(L, max_correspondence_distance_m)
       .LEGOFN_FIELD(L, max_iterations)
-      .LEGOFN_FIELD(L, use_registration_information);
+      .LEGOFN_FIELD(L, use_registration_information)
+      .LEGOFN_FIELD(L, agreement_allowance_m)
+      .LEGOFN_FIELD(L, agreement_drift_ratio);
+  using D = DynamicRemovalConfig;
+  py::class_<D>(m, "DynamicRemovalConfig")
+      .def(py::init<>())
+      .LEGOFN_FIELD(D, enabled)
+      .LEGOFN_FIELD(D, support_radius_m)
+      .LEGOFN_FIELD(D, max_support_ratio)
+      .LEGOFN_FIELD(D, see_through_margin_m)
+      .LEGOFN_FIELD(D, min_free_ratio)
+      .LEGOFN_FIELD(D, min_cluster_points)
+      .LEGOFN_FIELD(D, submap_keyframes)
+      .LEGOFN_FIELD(D, feature_radius_m);
   using P = PoseGraphConfig;
   py::class_<P>(m, "PoseGraphConfig")
       .def(py::init<>())
@@ -168,6 +195,7 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(PC, mapping)
       .LEGOFN_FIELD(PC, loop)
       .LEGOFN_FIELD(PC, pose_graph)
+      .LEGOFN_FIELD(PC, dynamic_removal)
       .LEGOFN_FIELD(PC, map_voxel_m)
       .LEGOFN_FIELD(PC, min_feature_points);
 }
@@ -228,6 +256,20 @@ void bind_pipeline(py::module_& m) {
            })
       .def("map", [](const Pipeline& self) { return to_array(self.map()); })
       .def("num_keyframes", [](const Pipeline& self) { return self.keyframes().size(); })
+      .def("keyframe_scans",
+           [](const Pipeline& self) {
+             std::vector<int> out;
+             for (const Keyframe& kf : self.keyframes()) out.push_back(kf.scan_index);
+             return out;
+           })
+      .def("total_dynamic_points", &Pipeline::total_dynamic_points)
+      .def("removed_dynamic_points",
+           [](const Pipeline& self) {
+             py::list out;
+             for (const RemovedPoints& r : self.removed_dynamic_points())
+               out.append(py::make_tuple(r.scan_index, to_array(r.points_lidar)));
+             return out;
+           })
       .def("loop_events", [](const Pipeline& self) {
         py::list out;
         for (const LoopEvent& e : self.loop_events()) out.append(loop_to_dict(e));

@@ -2,6 +2,7 @@
 
 #include <vector>
 
+#include "legofn/features.hpp"
 #include "legofn/kdtree.hpp"
 #include "legofn/sensor.hpp"
 #include "legofn/types.hpp"
@@ -22,6 +23,10 @@ struct DynamicRemovalConfig {
   double see_through_margin_m = 0.6;  ///< previous range must exceed ours by this much
   double min_free_ratio = 0.3;        ///< dynamic only if at least this share was seen through
   int min_cluster_points = 10;        ///< smaller clusters are left to the segmentation
+  /// Pipeline use: the support sub-map is the loop clouds of this many latest keyframes.
+  int submap_keyframes = 10;
+  /// Edge/planar feature points this close to a removed point are removed with it.
+  double feature_radius_m = 0.3;
 };
 
 /// Minimum range per pixel of a spherical range image, for the free-space test.
@@ -53,5 +58,13 @@ class DynamicObjectFilter {
   SensorModel sensor_;
   DynamicRemovalConfig config_;
 };
+
+/// The keyframe's features without the dynamic points: segmented points flagged in
+/// `dynamic_segmented` (one flag per features.segmented point) and the edge / planar feature
+/// points within feature_radius_m of one (the clouds a keyframe keeps; the odometry-only sharp
+/// and flat sets are left as they are). The removed segmented points go to `removed`.
+ScanFeatures remove_dynamic_points(const ScanFeatures& features,
+                                   const std::vector<bool>& dynamic_segmented,
+                                   double feature_radius_m, PointCloud& removed);
 
 }  // namespace legofn

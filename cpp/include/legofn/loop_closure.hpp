@@ -8,14 +8,20 @@
 
 #include "legofn/keyframes.hpp"
 #include "legofn/registration/result.hpp"
+#include "legofn/scan_context.hpp"
 
 namespace legofn {
 
 /// Loop closure (design stages 8-9). Defaults follow LeGO-LOAM: 7 m radius, 30 s gap, +-25
 /// keyframes of target, ICP fitness score under 0.3 m^2.
 struct LoopConfig {
-  std::string method = "fn";      ///< "none" or a registration method: "fn" (the paper), "icp", ...
-  double search_radius_m = 7.0;   ///< candidates: the nearest older keyframe within this
+  std::string method = "fn";  ///< "none" or a registration method: "fn" (the paper), "icp", ...
+  /// Candidate sources: "distance" (LeGO-LOAM's radius search around the estimate),
+  /// "descriptor" (Scan Context, for drift beyond the radius) or "both" (distance first).
+  std::string candidates = "distance";
+  ScanContextConfig scan_context;
+  double descriptor_max_distance = 0.3;  ///< Scan Context distance (0..1) to count as candidate
+  double search_radius_m = 7.0;          ///< candidates: the nearest older keyframe within this
   double time_gap_s = 30.0;       ///< candidates must be at least this much older than the query
   double min_interval_s = 1.0;    ///< between attempts (LeGO-LOAM runs loop closure at 1 Hz)
   int target_half_window = 25;    ///< target = keyframes [match - w, match + w] merged
@@ -27,6 +33,11 @@ struct LoopConfig {
   /// Loop factor information: the registration's Hessian when true (and positive definite),
   /// else isotropic with the fitness as variance, as LeGO-LOAM does.
   bool use_registration_information = true;
+  /// Agreement with odometry: a loop may move the query's estimate by at most
+  /// agreement_allowance_m + agreement_drift_ratio * (distance travelled from match to query),
+  /// the drift odometry can have accumulated; a larger correction is a wrong registration.
+  double agreement_allowance_m = 2.0;
+  double agreement_drift_ratio = 0.1;
 };
 
 /// One loop candidate that was registered, accepted or not (every one is reported).
@@ -34,6 +45,7 @@ struct LoopEvent {
   int query_scan = 0;  ///< input scan index of the current keyframe
   int match_scan = 0;  ///< input scan index of the matched older keyframe
   std::string method;
+  std::string candidate;  ///< "distance" or "descriptor": which search proposed it
   double fitness = 0.0;
   std::size_t inliers = 0;
   bool accepted = false;
@@ -62,18 +74,31 @@ class LoopCloser {
  public:
   LoopCloser(const LoopConfig& config, RegisterFn register_fn);
 
-  /// Looks for a loop from keyframe `query` (normally the newest): candidate search, target
-  /// sub-map, registration from the current estimate, fitness gate. No attempt (nullopt) when
-  /// there is no candidate or the last attempt was under min_interval_s ago.
-  std::optional<LoopAttempt> try_close(const std::vector<Keyframe>& keyframes, int query);
+  /// Looks for a loop from keyframe `query` (the newest; keyframes are added in order):
+  /// candidate search, target sub-map, registration, gates. Every registered candidate is one
+  /// attempt; the search stops at the first accepted one. Empty when there is no candidate or
+  /// the last attempt was under min_interval_s ago.
+  std::vector<LoopAttempt> try_close(const std::vector<Keyframe>& keyframes, int query);
 
  private:
-  /// Why a registration result fails the gate; empty when it passes.
-  std::string rejection(const registration::RegistrationResult& r, std::size_t source_size) const;
+  struct Candidate {
+    int match = 0;
+    std::string source;                           ///< "distance" or "descriptor"
+    Pose T_match_query_guess = Pose::Identity();  ///< registration starts here
+    double descriptor_distance = 0.0;
+  };
+  std::vector<Candidate> find_candidates(const std::vector<Keyframe>& keyframes, int query);
+  /// The one register-and-gate path every candidate goes through.
+  LoopAttempt register_candidate(const std::vector<Keyframe>& keyframes, int query,
+                                 const Candidate& candidate) const;
+  /// Why a registration result fails the gates; empty when it passes.
+  std::string rejection(const registration::RegistrationResult& r, std::size_t source_size,
+                        double correction_m, double allowed_m) const;
   LoopConstraint constraint(const registration::RegistrationResult& r, int query, int match) const;
 
   LoopConfig config_;
   RegisterFn register_;
+  ScanContextDatabase descriptors_;  ///< one entry per keyframe, same index
   std::optional<double> last_attempt_s_;
 };
 

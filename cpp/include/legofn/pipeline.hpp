@@ -4,6 +4,7 @@
 #include <optional>
 #include <vector>
 
+#include "legofn/dynamic_removal.hpp"
 #include "legofn/frontend.hpp"
 #include "legofn/keyframes.hpp"
 #include "legofn/loop_closure.hpp"
@@ -23,6 +24,7 @@ struct PipelineConfig {
   MappingConfig mapping;
   LoopConfig loop;
   PoseGraphConfig pose_graph;
+  DynamicRemovalConfig dynamic_removal;
   double map_voxel_m = 0.2;     ///< downsampling of map()
   int min_feature_points = 50;  ///< fewer edge + planar points: the scan is extrapolated
 };
@@ -44,7 +46,15 @@ struct FrameResult {
   bool too_few_points = false;  ///< extrapolated from the previous motion, not matched
   bool loop_closed = false;     ///< a loop was accepted and the graph re-optimised
   int num_points = 0;           ///< input points
+  int dynamic_points = 0;       ///< segmented points removed as dynamic (keyframes only)
   StageTimes times;
+};
+
+/// The points dynamic-object removal took out of one keyframe, in that scan's (de-skewed) LiDAR
+/// frame, so they can be scored against ground-truth labels.
+struct RemovedPoints {
+  int scan_index = 0;
+  PointCloud points_lidar;
 };
 
 /// LeGO-LOAM, one scan at a time (design stages 1-11, dynamic-object removal hooked in).
@@ -62,11 +72,15 @@ class Pipeline {
   const std::vector<LoopEvent>& loop_events() const { return loop_events_; }
   const std::vector<Keyframe>& keyframes() const { return keyframes_; }
   const PipelineConfig& config() const { return config_; }
+  /// Keyframes that lost points to dynamic-object removal, with those points.
+  const std::vector<RemovedPoints>& removed_dynamic_points() const { return removed_; }
+  std::size_t total_dynamic_points() const { return total_dynamic_points_; }
 
  private:
-  /// Paper step 2 hook: removes dynamic objects from a keyframe's clusters before they enter
-  /// the map and loop registration. Identity until dynamic-object removal lands.
-  ScanFeatures filter_dynamic_objects(const ScanFeatures& features) const;
+  /// Paper step 2: removes the keyframe's dynamic clusters (and the features on them) before
+  /// they enter the map and loop registration. Call before the keyframe is added.
+  ScanFeatures filter_dynamic_objects(const ScanFeatures& features, int scan_index,
+                                      const Pose& T_world_lidar, FrameResult& result);
   /// Adds the keyframe and its odometry factor; tries a loop and re-optimises on success.
   /// Returns true when the graph was re-optimised.
   bool add_keyframe(const ScanFeatures& features, int scan_index, double timestamp_s,
@@ -83,6 +97,12 @@ class Pipeline {
   std::vector<Keyframe> keyframes_;
   std::unique_ptr<SubMap> submap_;
   std::vector<LoopEvent> loop_events_;
+  DynamicObjectFilter dynamic_filter_;
+  /// The previous keyframe's ground + segmented points, full resolution, for the free-space
+  /// test (the keyframe's own clouds are downsampled).
+  PointCloud previous_keyframe_points_;
+  std::vector<RemovedPoints> removed_;
+  std::size_t total_dynamic_points_ = 0;
 
   /// Per scan: the keyframe it hangs off (-1: before the first) and the pose relative to it, so
   /// a correction of the keyframes moves every scan (transform integration, stage 11).
