@@ -118,11 +118,30 @@ def test_yaml_path_and_merge(tmp_path):
         ({"loop": 3}, "must be a mapping"),
         ({"loop": {"method": "teleport"}}, "teleport"),
         ({"pose_graph": {"robust_loss": "magic"}}, "magic"),
+        ({"loop": {"candidates": "psychic"}}, "psychic"),
+        ({"dynamic_removal": {"enabled": "yes"}}, "dynamic_removal.enabled"),
     ],
 )
 def test_bad_config_is_an_input_error(config, words):
     with pytest.raises(InputError, match=words):
         Pipeline(config)
+
+
+@pytest.mark.parametrize(
+    "flags, loop_candidates, dynamic",
+    [
+        ([], "distance", True),
+        (["--loop-candidates", "both", "--no-dynamic-removal"], "both", False),
+    ],
+)
+def test_run_flags_reach_the_config(flags, loop_candidates, dynamic):
+    from legofn.cli import build_parser
+    from legofn.commands.run import build_config
+
+    args = build_parser().parse_args(["run", "data", *flags])
+    cfg = Pipeline(build_config(args), sensor="vlp16").resolved_config()
+    assert cfg["loop"]["candidates"] == loop_candidates
+    assert cfg["dynamic_removal"]["enabled"] is dynamic
 
 
 def test_bad_points_are_input_errors():
