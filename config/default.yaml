@@ -57,8 +57,8 @@ dynamic_removal:
 # keyframes around it and accepted under fitness_gate_m2, min_inlier_ratio, and when it moves
 # the estimate by at most agreement_allowance_m + agreement_drift_ratio * distance travelled.
 loop:
-  agreement_allowance_m: 2.0
-  agreement_drift_ratio: 0.1
+  agreement_allowance_m: 1.0
+  agreement_drift_ratio: 0.05
   candidates: distance
   descriptor_max_distance: 0.3
   fitness_gate_m2: 0.3

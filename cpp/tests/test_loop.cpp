@@ -140,7 +140,7 @@ TEST(LoopCloser, OdometryAgreementRejectsAWildlyWrongRegistration) {
   const auto kfs = observed_keyframes(w);
   const int query = static_cast<int>(kfs.size()) - 1;
   // A registration that claims a perfect fit 15 m away from where odometry puts the query
-  // (about 50 m travelled since the match: 2 m + 10% = 7 m allowed).
+  // (about 50 m travelled since the match: 1 m + 5% = 3.5 m allowed).
   Pose T_claimed = Pose::Identity();
   RegisterFn liar = [&](const PointCloud& src, const PointCloud&,
                         const registration::RegistrationOptions& opt) {
@@ -191,6 +191,7 @@ TEST(LoopCloser, DescriptorFindsTheRevisitUnderDriftBeyondTheRadius) {
   ASSERT_FALSE(
       find_loop_candidate(kfs, query, config.search_radius_m, config.time_gap_s).has_value());
   config.target_voxel_m = 0.0;
+  config.agreement_drift_ratio = 0.1;  // 9 m over ~130 m: a drift beyond the default 5%
 
   // The true revisit: the first-lap keyframe nearest to the query's true position.
   int match = 0;

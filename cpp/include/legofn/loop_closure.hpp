@@ -35,9 +35,11 @@ struct LoopConfig {
   bool use_registration_information = true;
   /// Agreement with odometry: a loop may move the query's estimate by at most
   /// agreement_allowance_m + agreement_drift_ratio * (distance travelled from match to query),
-  /// the drift odometry can have accumulated; a larger correction is a wrong registration.
-  double agreement_allowance_m = 2.0;
-  double agreement_drift_ratio = 0.1;
+  /// the drift odometry can have accumulated; a larger correction is a wrong registration. In
+  /// orchards the typical wrong one is aliasing by a row spacing (4-5 m) from a descriptor match:
+  /// LiDAR odometry drifts ~1-2% of the distance, so 5% still lets real large drift through.
+  double agreement_allowance_m = 1.0;
+  double agreement_drift_ratio = 0.05;
 };
 
 /// One loop candidate that was registered, accepted or not (every one is reported).
