@@ -69,13 +69,12 @@ def _pose(x: float, y: float, yaw: float) -> np.ndarray:
     return T
 
 
-def _drive(pipeline: Pipeline, poses: list[np.ndarray], period_s: float = 0.1, boxes_at=None):
+def _drive(pipeline: Pipeline, poses: list[np.ndarray], period_s: float = 0.1):
     rng = np.random.default_rng(0)
     sensor = pipeline.sensor
     T0_inv = np.linalg.inv(poses[0])
     for i, T in enumerate(poses):
-        boxes = boxes_at(i) if boxes_at else ()
-        pipeline.process(_scan(T, sensor, rng, boxes), i * period_s)
+        pipeline.process(_scan(T, sensor, rng), i * period_s)
     return np.array([T0_inv @ T for T in poses])  # ground truth in the first scan's frame
 
 
@@ -236,12 +235,15 @@ def test_dynamic_removal_removes_a_moving_box_and_keeps_a_static_one():
     n = 36
     poses = _straight(n)
     boxes_at = lambda i: [_box(_person_xy(i)), _box(STATIC_BOX_XY)]  # noqa: E731
+    rng = np.random.default_rng(0)
+    scans = [_scan(T, load_preset("vlp16"), rng, boxes_at(i)) for i, T in enumerate(poses)]
     runs = {}
     for enabled in (True, False):
         p = Pipeline(
             {"loop": {"method": "none"}, "dynamic_removal": {"enabled": enabled}}, sensor="vlp16"
         )
-        _drive(p, poses, boxes_at=boxes_at)
+        for i, scan in enumerate(scans):
+            p.process(scan, 0.1 * i)
         runs[enabled] = p
     p = runs[True]
     removed = p.removed_dynamic_points()
