@@ -37,12 +37,18 @@ def test_removed_points_are_the_moving_people(demo_run):
     assert scores["recall"] > 0.03, scores
     assert scores["static_removed_share"] < 1e-3, scores
     assert scores["removed_points"] == p.stats()["dynamic_points_removed"]
+    # Only keyframe scans are read: a dict of those gives the same scores.
+    kf = p.keyframe_scans()
+    subset = dynamic_removal_scores(
+        p, {i: seq.labels[i] for i in kf}, {i: seq.scans[i] for i in kf}
+    )
+    assert subset == scores
 
 
 def test_scores_check_their_input(demo_run):
     seq, p, _ = demo_run
-    with pytest.raises(InputError, match="label arrays"):
-        dynamic_removal_scores(p, seq.labels[:-1], seq.scans)
+    with pytest.raises(InputError, match="no points or labels"):
+        dynamic_removal_scores(p, {}, seq.scans)
     bad = [np.zeros(3, dtype=np.uint32)] * len(seq.scans)
     with pytest.raises(InputError, match="labels for"):
         dynamic_removal_scores(p, bad, seq.scans)

@@ -229,30 +229,32 @@ def _nearest_index(points: np.ndarray, cloud: np.ndarray, chunk: int = 256) -> n
 
 def dynamic_removal_scores(
     pipeline: Pipeline,
-    labels_per_scan: list,
-    scans: list,
+    labels_per_scan,
+    scans,
     dynamic_label: int = DYNAMIC_LABEL,
     match_radius_m: float = 0.3,
 ) -> dict:
     """Scores dynamic-object removal against per-point ground-truth labels.
 
-    Each removed point takes the label of the nearest input point of its scan (the removed
-    points are de-skewed, the input is not: match_radius_m bounds the difference). Over the
-    keyframe scans (the only ones filtered), an input point counts as removed when a removed
-    point took its label. precision = removed points labelled dynamic / removed points;
-    recall = removed dynamic input points / dynamic input points; static_removed_share =
-    removed static input points / static input points. NaN when a denominator is 0.
+    labels_per_scan[i] and scans[i] (lists, or dicts keyed by scan index) hold the labels and
+    the (N, 3+) input points of scan i; only keyframe scans (pipeline.keyframe_scans()) are
+    read, so a caller can keep just those. Each removed point takes the label of the nearest
+    input point of its scan (the removed points are de-skewed, the input is not: match_radius_m
+    bounds the difference). Over the keyframe scans (the only ones filtered), an input point
+    counts as removed when a removed point took its label. precision = removed points labelled
+    dynamic / removed points; recall = removed dynamic input points / dynamic input points;
+    static_removed_share = removed static input points / static input points. NaN when a
+    denominator is 0.
     """
-    if len(labels_per_scan) != len(scans):
-        raise InputError(None, f"{len(labels_per_scan)} label arrays for {len(scans)} scans")
     removed = dict(pipeline.removed_dynamic_points())
     n_removed = n_removed_dynamic = 0
     hit_dynamic = hit_static = total_dynamic = total_static = 0
     for i in pipeline.keyframe_scans():
-        if i >= len(scans):
-            raise InputError(None, f"keyframe scan {i} has no labels (only {len(scans)} given)")
-        cloud = np.asarray(scans[i], dtype=np.float64)[:, :3]
-        labels = np.asarray(labels_per_scan[i]).reshape(-1)
+        try:
+            cloud = np.asarray(scans[i], dtype=np.float64)[:, :3]
+            labels = np.asarray(labels_per_scan[i]).reshape(-1)
+        except (IndexError, KeyError):
+            raise InputError(None, f"keyframe scan {i} has no points or labels") from None
         if len(labels) != len(cloud):
             raise InputError(None, f"scan {i}: {len(labels)} labels for {len(cloud)} points")
         is_dynamic = labels == dynamic_label
