@@ -1,0 +1,153 @@
+"""Loop-closure benchmark: the paper's Table 1 on full-length simulated orchard scenes.
+
+For each scene (scene1: one loop; scene3, scene2: several loops; farm: 1.4 km between the two
+visits of its loops) the same rs16 sequence is run with `legofn run --loop none|icp|fn` (and
+KISS-ICP when installed), and the table gives path length, time, CPU occupancy, ATE RMSE and
+STD (paper eq. 10-11), the loops accepted and how many of them are false (the two scans' true
+positions farther apart than --false-loop-m), and the RMSE reduction of fn against icp next to
+the paper's reductions against LeGO-LOAM.
+
+    .venv/bin/python benchmarks/loop_closure.py --scenes scene1,scene3,scene2
+    .venv/bin/python benchmarks/loop_closure.py --scenes farm --markdown docs/results.md
+
+Sequences are simulated once into --work and reused; each method runs in its own process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import importlib.util
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+# The paper's RMSE reductions of LeGO-LOAM-FN against LeGO-LOAM, per kind of scene.
+PAPER_REDUCTION = {"scene1": "24 % (one loop)", "scene2": "36 % (several loops)"}
+PAPER_REDUCTION.update({"scene3": "67 % (several loops, jittery motion)", "farm": "-"})
+
+
+def _pipeline_bench():
+    """benchmarks/pipeline.py, for its per-process measurement (wall, CPU, peak RSS)."""
+    spec = importlib.util.spec_from_file_location(
+        "pipeline_bench", ROOT / "benchmarks" / "pipeline.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def simulate_scene(work: Path, scene: str, seed: int) -> Path:
+    from legofn.sim import simulate, write_kitti
+
+    folder = work / f"{scene}-s{seed}"
+    if not (folder / "poses.txt").exists():
+        t0 = time.perf_counter()
+        seq = simulate(scene, sensor="rs16", seed=seed)
+        write_kitti(seq, folder)
+        print(f"simulated {scene}: {len(seq.scans)} scans in {time.perf_counter() - t0:.0f} s")
+    return folder
+
+
+def loop_counts(run_dir: Path, gt_positions: np.ndarray, false_loop_m: float) -> tuple[int, int]:
+    """(accepted, false accepted) from loops.csv against the true scan positions."""
+    path = run_dir / "loops.csv"
+    if not path.exists():
+        return 0, 0
+    with path.open() as f:
+        accepted = [r for r in csv.DictReader(f) if r["accepted"] == "1"]
+    gaps = [
+        np.linalg.norm(gt_positions[int(r["query"])] - gt_positions[int(r["match"])])
+        for r in accepted
+    ]
+    return len(accepted), int(sum(g > false_loop_m for g in gaps))
+
+
+def bench_scene(scene: str, data: Path, methods: list[str], work: Path, args) -> list[dict]:
+    from legofn.eval import evaluate_run
+
+    pb = _pipeline_bench()
+    gt = np.loadtxt(data / "poses.txt").reshape(-1, 3, 4)
+    positions = gt[:, :, 3]
+    path_m = float(np.linalg.norm(np.diff(positions, axis=0), axis=1).sum())
+    rows = []
+    for method in methods:
+        out = work / "runs" / data.name / method
+        m = pb.measure(pb.command(method, data, out, "rs16"))
+        row = {"scene": scene, "method": method, "scans": len(gt), "path_m": path_m, **m}
+        if m["ok"]:
+            ate = evaluate_run(out, data / "poses.txt")
+            row["ate_rmse_m"], row["ate_std_m"] = ate["rmse"], ate["std"]
+            row["loops"], row["false_loops"] = loop_counts(out, positions, args.false_loop_m)
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    return rows
+
+
+def _reduction(group: dict[str, dict], better: str, base: str) -> str:
+    a, b = group.get(better), group.get(base)
+    if not (a and b and a["ok"] and b["ok"]):
+        return "-"
+    return f"{100.0 * (1.0 - a['ate_rmse_m'] / b['ate_rmse_m']):+.0f} %".replace("+", "")
+
+
+def table(rows: list[dict]) -> str:
+    head = (
+        "| scene | method | scans | path (m) | time (s) | CPU % | ATE RMSE (m) | STD (m) "
+        "| loops accepted (false) |"
+    )
+    lines = [head, "|" + "---|" * 9]
+    for r in rows:
+        if not r["ok"]:
+            lines.append(f"| {r['scene']} | {r['method']} | failed: {' '.join(r['error'])} |")
+            continue
+        lines.append(
+            f"| {r['scene']} | {r['method']} | {r['scans']} | {r['path_m']:.0f} | "
+            f"{r['wall_s']:.0f} | {r['cpu_percent']:.0f} | {r['ate_rmse_m']:.3f} | "
+            f"{r['ate_std_m']:.3f} | {r['loops']} ({r['false_loops']}) |"
+        )
+    lines += ["", "| scene | RMSE reduction fn vs icp | fn vs none | paper (vs LeGO-LOAM) |"]
+    lines.append("|---|---|---|---|")
+    for scene in dict.fromkeys(r["scene"] for r in rows):
+        group = {r["method"]: r for r in rows if r["scene"] == scene}
+        lines.append(
+            f"| {scene} | {_reduction(group, 'fn', 'icp')} | {_reduction(group, 'fn', 'none')} "
+            f"| {PAPER_REDUCTION.get(scene, '-')} |"
+        )
+    return "\n".join(lines)
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--scenes", default="scene1,scene3,scene2")
+    p.add_argument("--methods", default="none,icp,fn,kiss-icp")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--false-loop-m", type=float, default=5.0)
+    p.add_argument("--work", default=str(ROOT / "build" / "bench-loops"))
+    p.add_argument("--markdown", help="append the table to this Markdown file")
+    args = p.parse_args()
+    methods = args.methods.split(",")
+    if "kiss-icp" in methods and importlib.util.find_spec("kiss_icp") is None:
+        print("kiss-icp not installed: skipping it (pip install kiss-icp)")
+        methods.remove("kiss-icp")
+    work = Path(args.work)
+    rows = []
+    for scene in args.scenes.split(","):
+        rows += bench_scene(scene, simulate_scene(work, scene, args.seed), methods, work, args)
+    text = table(rows)
+    print(text)
+    if args.markdown:
+        stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+        machine = f"{platform.processor() or platform.machine()}, {platform.system()}, 2 cores"
+        with open(args.markdown, "a") as f:
+            f.write(f"\n### Loop closure, seed {args.seed} ({stamp}; {machine})\n\n{text}\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
