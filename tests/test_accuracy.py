@@ -29,7 +29,10 @@ METHODS = ("none", "icp", "fn")
 ICP_BOUND_FRACTION_OF_PATH = 0.005
 # An accepted loop is true when its two scans lie closer than this in the ground truth: well
 # inside the 7 m candidate radius, and a match one tree row over (4.5 m) still has most of
-# its view in common with the query, so registration between them is well posed.
+# its view in common with the query, so registration between them is well posed. It is looser
+# than the simulator's revisits (same place within 3 m) on purpose: both icp and fn accept
+# such neighbouring-aisle loops (4.3-5.1 m here and on a scene3 cut, where ATE still drops),
+# so a 3 m check fails for both; a scene3 cut (stride 5) also accepts one pair 7.1 m apart.
 TRUE_LOOP_MAX_GAP_M = 5.0
 
 
