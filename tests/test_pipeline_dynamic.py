@@ -31,8 +31,9 @@ def test_removed_points_are_the_moving_people(demo_run):
     # Measured on seed 0: precision 0.99, recall 0.08, static share 4e-6. Recall counts every
     # labelled dynamic point of a keyframe scan; about 70% of them never reach the keyframe
     # (fragments behind tree rows are dropped by the segmentation, paper step 1), so 0.3 is
-    # the ceiling here. The bounds leave room for other seeds without admitting a filter that
-    # removes static structure.
+    # the ceiling here. The free-space test is what limits recall: seeds 1 and 2 remove
+    # nothing in these 80 frames (people seen through a tree row are occluded in the previous
+    # keyframe). The bounds check that what is removed is dynamic and static structure stays.
     assert scores["precision"] > 0.8, scores
     assert scores["recall"] > 0.03, scores
     assert scores["static_removed_share"] < 1e-3, scores
