@@ -140,3 +140,20 @@ def test_real_orchard_capture_standing_still(tmp_path):
     poses = read_poses(out / "poses_kitti.txt").poses
     assert len(poses) == 20
     assert np.linalg.norm(poses[:, :3, 3], axis=1).max() < 0.05
+
+
+def test_labels_score_dynamic_removal(sim_folder, tmp_path):
+    out = tmp_path / "labelled"
+    argv = ["run", str(sim_folder), "--sensor", "rs16", "--out", str(out), "--quiet"]
+    assert main([*argv, "--no-report", "--labels", str(sim_folder / "labels")]) == 0
+    scores = json.loads((out / "summary.json").read_text())["dynamic_removal"]
+    assert scores["dynamic_points"] > 0  # people walk through the demo orchard
+    assert 0.0 <= scores["recall"] <= 1.0
+    # Removing static structure would corrupt the map: it must stay a tiny share.
+    assert scores["static_removed_share"] < 0.01
+
+
+def test_labels_folder_must_exist(sim_folder, tmp_path, capsys):
+    argv = ["run", str(sim_folder), "--sensor", "rs16", "--out", str(tmp_path / "r"), "--quiet"]
+    assert main([*argv, "--no-report", "--labels", str(tmp_path / "nolabels")]) == 2
+    assert "nolabels" in capsys.readouterr().err

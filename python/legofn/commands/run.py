@@ -80,6 +80,8 @@ def main(args: argparse.Namespace) -> int:
     dataset = open_dataset(args.data, format=args.format, topic=args.topic)
     if args.start < 0 or args.start >= len(dataset):
         raise InputError(args.data, f"--start {args.start} is outside 0..{len(dataset) - 1}")
+    if args.labels and not Path(args.labels).is_dir():
+        raise InputError(args.labels, "not a folder of .label files")
     # A bad ground-truth file fails before the run, not after it.
     gt_traj = None
     if args.gt:
@@ -102,6 +104,11 @@ def main(args: argparse.Namespace) -> int:
     )
     summary = run_sequence(dataset, pipeline, opts, pipeline.resolved_config())
 
+    if args.labels:
+        from legofn.runner import write_summary
+
+        summary["dynamic_removal"] = score_dynamic_removal(pipeline, dataset, Path(args.labels))
+        write_summary(out, summary)
     gt = ground_truth_for_run(args, dataset, gt_traj, out, summary["frames"])
     if gt:
         from legofn.eval import evaluate_run
@@ -122,6 +129,24 @@ def main(args: argparse.Namespace) -> int:
         report = write_report(out, gt_path=gt)
     print_summary(summary, out, report)
     return 130 if summary["interrupted"] else 0
+
+
+def score_dynamic_removal(pipeline, dataset, labels_dir: Path) -> dict:
+    """Precision and recall of the removed points against per-point labels (SemanticKITTI-style
+    uint32 .label files, one per scan, named like the scans; the simulator writes them)."""
+    from legofn.pipeline import dynamic_removal_scores
+
+    labels, scans = {}, {}
+    for i in pipeline.keyframe_scans():
+        path = labels_dir / f"{i:06d}.label"
+        if not path.is_file():
+            raise InputError(path, "missing label file for a keyframe scan")
+        frame = dataset[i]
+        scan_labels = np.fromfile(path, dtype=np.uint32) & 0xFFFF  # lower 16 bits: the class
+        if len(scan_labels) != len(frame.points) + frame.num_invalid or frame.num_invalid:
+            raise InputError(path, f"{len(scan_labels)} labels for {len(frame.points)} points")
+        labels[i], scans[i] = scan_labels, frame.points
+    return dynamic_removal_scores(pipeline, labels, scans)
 
 
 def ground_truth_for_run(args, dataset, gt_traj, out: Path, frames: int) -> Path | None:
