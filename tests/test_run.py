@@ -157,3 +157,16 @@ def test_labels_folder_must_exist(sim_folder, tmp_path, capsys):
     argv = ["run", str(sim_folder), "--sensor", "rs16", "--out", str(tmp_path / "r"), "--quiet"]
     assert main([*argv, "--no-report", "--labels", str(tmp_path / "nolabels")]) == 2
     assert "nolabels" in capsys.readouterr().err
+
+
+def test_scan_with_too_few_points_warns_and_keeps_its_pose_line(tmp_path, capsys):
+    from legofn.sim import simulate, write_kitti
+
+    data = tmp_path / "few"
+    write_kitti(simulate(scenario="demo", sensor="rs16", seed=0, frames=8), data)
+    np.zeros((5, 4), np.float32).tofile(data / "velodyne" / "000003.bin")
+    (data / "point_times" / "000003.bin").unlink(missing_ok=True)
+    argv = ["run", str(data), "--sensor", "rs16", "--out", str(tmp_path / "r"), "--quiet"]
+    assert main([*argv, "--no-report"]) == 0
+    assert "scan 3" in capsys.readouterr().err
+    assert len(read_poses(tmp_path / "r" / "poses_kitti.txt").poses) == 8

@@ -138,7 +138,14 @@ def run_sequence(dataset, pipeline, options: RunOptions, resolved_config: dict) 
             state.timestamps.append(float(frame.timestamp))
             state.invalid_points += int(getattr(frame, "num_invalid", 0))
             state.degenerate_scans += bool(info.get("degenerate", False))
-            state.skipped_scans += bool(info.get("skipped", False))
+            if info.get("skipped", False):
+                state.skipped_scans += 1
+                # Not an error: the scan still gets a pose line (extrapolated motion).
+                bar.write(
+                    f"warning: scan {i} ({getattr(frame, 'source', '')}): too few points, "
+                    "pose extrapolated",
+                    file=sys.stderr,
+                )
             traj.write(frame.timestamp, T)
             timing.write(i, info.get("times_ms", {}))
             bar.update(1)
