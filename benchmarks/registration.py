@@ -88,25 +88,10 @@ def kitti_pairs() -> dict[str, Pair]:
 
 
 def av2_pair() -> dict[str, Pair]:
-    import pyarrow.feather as feather
+    from legofn.datasets import open_dataset
 
-    folder = DATA / "av2-lidar-pair"
-    stamps = sorted(int(p.stem) for p in folder.glob("3*.feather"))
-    clouds = []
-    for s in stamps:
-        t = feather.read_table(folder / f"{s}.feather")
-        clouds.append(np.column_stack([t.column(c).to_numpy() for c in "xyz"]).astype(float))
-    table = feather.read_table(folder / "city_SE3_egovehicle.feather")
-    col = {name: table.column(name).to_numpy() for name in table.column_names}
-
-    def pose(stamp: int) -> np.ndarray:
-        (row,) = np.flatnonzero(col["timestamp_ns"] == stamp)
-        T = np.eye(4)
-        T[:3, :3] = Rotation.from_quat([col[k][row] for k in ("qx", "qy", "qz", "qw")]).as_matrix()
-        T[:3, 3] = [col[k][row] for k in ("tx_m", "ty_m", "tz_m")]
-        return T
-
-    return {"av2": (clouds[1], clouds[0], np.linalg.inv(pose(stamps[0])) @ pose(stamps[1]))}
+    ds = open_dataset(DATA / "av2-lidar-pair")  # ground truth: T_ego0_ego
+    return {"av2": (ds[1].points, ds[0].points, ds.gt_poses[1])}
 
 
 def sim_pairs(max_pairs: int = 2) -> dict[str, Pair]:

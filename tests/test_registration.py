@@ -32,25 +32,10 @@ def _kitti_lidar_pose(frame: int) -> np.ndarray:
 
 def _av2_pair() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(source = later sweep, target = earlier sweep, T_target_source) in the ego frames."""
-    import pyarrow.feather as feather
+    from legofn.datasets import open_dataset
 
-    stamps = sorted(int(p.stem) for p in AV2.glob("3*.feather"))
-    clouds = []
-    for s in stamps:
-        t = feather.read_table(AV2 / f"{s}.feather")
-        clouds.append(np.column_stack([t.column(c).to_numpy() for c in "xyz"]).astype(float))
-    table = feather.read_table(AV2 / "city_SE3_egovehicle.feather")
-    poses = {name: table.column(name).to_numpy() for name in table.column_names}
-
-    def pose(stamp: int) -> np.ndarray:
-        (row,) = np.flatnonzero(poses["timestamp_ns"] == stamp)
-        quat = [poses[k][row] for k in ("qx", "qy", "qz", "qw")]
-        T = np.eye(4)
-        T[:3, :3] = Rotation.from_quat(quat).as_matrix()
-        T[:3, 3] = [poses[k][row] for k in ("tx_m", "ty_m", "tz_m")]
-        return T
-
-    return clouds[1], clouds[0], np.linalg.inv(pose(stamps[0])) @ pose(stamps[1])
+    ds = open_dataset(AV2)  # its ground truth is T_ego0_ego from city_SE3_egovehicle.feather
+    return ds[1].points, ds[0].points, ds.gt_poses[1]
 
 
 def _pairs() -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
