@@ -126,3 +126,44 @@ def test_ouster_pcaps_with_their_metadata(pcap, metadata, frames, rings, valid):
 def test_a_folder_of_several_captures_asks_for_one():
     with pytest.raises(InputError, match="holds 4 recordings .*: name one of them"):
         open_dataset(DATA / "ouster-sdk-samples")
+
+
+def kitti00_lidar_poses() -> np.ndarray:
+    """Official KITTI 00 ground truth (camera cam0 frame) as LiDAR poses: inv(Tr) P Tr, with Tr
+    (velodyne -> cam0) from calib.txt; read here independently of the dataset loader."""
+    calib = (DATA / "kitti00-scancontext" / "calib.txt").read_text().splitlines()
+    Tr = np.eye(4)
+    Tr[:3, :4] = np.array(next(x for x in calib if x.startswith("Tr:")).split()[1:], float).reshape(
+        3, 4
+    )
+    rows = np.loadtxt(DATA / "kitti-odometry-gt-poses" / "00.txt").reshape(-1, 3, 4)
+    P = np.repeat(np.eye(4)[None], len(rows), axis=0)
+    P[:, :3, :4] = rows
+    return np.linalg.inv(Tr) @ P @ Tr
+
+
+@pytest.mark.parametrize("first", [94, 198])
+def test_pipeline_relative_motion_on_kitti00_matches_ground_truth(first):
+    """The whole pipeline (front end, odometry, scan-to-map) on two consecutive real HDL-64E
+    scans: its relative motion matches the RTK/INS ground truth. Bound 3 cm and 0.15 deg: an
+    independent GICP agrees with the ground truth to 0.9 cm / 0.02 deg (94) and 1.5 cm / 0.05
+    deg (198) (SOURCE.md), so that much is the ground truth's own error; the scans are not
+    motion-compensated (0.5 m per sweep) and both are distorted alike but not identically
+    (the car accelerates and turns). Measured 0.2 cm / 0.03 deg and 1.5 cm / 0.05 deg."""
+    import legofn
+
+    folder = DATA / "kitti00-scancontext"
+    pipeline = legofn.Pipeline({"loop": {"method": "none"}}, sensor="hdl64")
+    for index in (first, first + 1):
+        points = np.fromfile(folder / f"{index:06d}.bin", dtype=np.float32).reshape(-1, 4)
+        pipeline.process(points[:, :3], 0.1 * index)
+        assert not pipeline.last_frame()["degenerate"]  # a street constrains every direction
+    T_world = pipeline.trajectory()
+    T_est = np.linalg.inv(T_world[0]) @ T_world[1]
+    poses = kitti00_lidar_poses()
+    T_true = np.linalg.inv(poses[first]) @ poses[first + 1]
+    E = np.linalg.inv(T_true) @ T_est
+    angle_deg = np.degrees(np.arccos(np.clip((np.trace(E[:3, :3]) - 1) / 2, -1, 1)))
+    assert 0.4 < np.linalg.norm(T_true[:3, 3]) < 0.6  # the car moves ~0.5 m per sweep
+    assert np.linalg.norm(E[:3, 3]) < 0.03, (T_est[:3, 3], T_true[:3, 3])
+    assert angle_deg < 0.15
