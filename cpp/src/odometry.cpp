@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <string>
 #include <utility>
 
@@ -90,6 +91,21 @@ double accumulate(const std::vector<Match>& matches, const Pose& T, const Dofs& 
   return cost;
 }
 
+/// Per parameter of `dofs`: 1 / (RMS distance of the matched points from the origin) for a
+/// rotation, 1 for a translation. A rotation by x moves a point at lever arm L by L x, so the
+/// scaled parameters are all metres.
+template <class Match>
+Vec3 dof_scale(const std::vector<Match>& matches, const Pose& T, const Dofs& dofs) {
+  double sum_sq = 0.0;
+  for (const Match& m : matches) sum_sq += (T * m.q).squaredNorm();
+  const double lever_m =
+      matches.empty() ? 1.0 : std::sqrt(sum_sq / static_cast<double>(matches.size()));
+  Vec3 S;
+  for (int i = 0; i < 3; ++i)
+    S[i] = dofs[static_cast<std::size_t>(i)] < 3 ? 1.0 / std::max(lever_m, 1e-3) : 1.0;
+  return S;
+}
+
 struct StepResult {
   int iterations = 0;
   int matches = 0;
@@ -123,11 +139,15 @@ StepResult solve_step(Pose& T, const Dofs& dofs, const Associate& associate,
     // onto the well-conditioned ones, so those directions keep their initial guess. The test
     // uses the unweighted equations: robust weights shrink while the estimate is still far off,
     // which would otherwise freeze a well-constrained problem at its initial guess.
-    const Eigen::SelfAdjointEigenSolver<Mat3> eig(H_geometry);
+    // The test runs on unit-free equations: z = S^-1 x with rotations times the RMS lever arm,
+    // so every eigenvalue counts matches (see degeneracy_eigenvalue_min); P projects in x.
+    const Vec3 S = dof_scale(matches, T, dofs);
+    const Eigen::SelfAdjointEigenSolver<Mat3> eig(S.asDiagonal() * H_geometry * S.asDiagonal());
     const Eigen::Array3d keep =
         (eig.eigenvalues().array() >= cfg.degeneracy_eigenvalue_min).cast<double>();
     out.degenerate = (keep < 0.5).any();
-    const Mat3 P = eig.eigenvectors() * keep.matrix().asDiagonal() * eig.eigenvectors().transpose();
+    const Mat3 P = S.asDiagonal() * eig.eigenvectors() * keep.matrix().asDiagonal() *
+                   eig.eigenvectors().transpose() * S.cwiseInverse().asDiagonal();
     bool accepted = false, converged = false;
     for (int attempt = 0; attempt < 8 && !accepted; ++attempt) {
       Mat3 A = H;

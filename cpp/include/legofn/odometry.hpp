@@ -17,10 +17,19 @@ struct OdometryConfig {
   /// A ground point's target plane must be inclined less than this (the targets also hold
   /// non-ground surfaces).
   double max_ground_tilt_rad = 0.35;
-  double huber_threshold_m = 0.1;  ///< residuals above it are down-weighted (robust loss)
-  /// Directions of the normal equations whose eigenvalue is below this are degenerate
-  /// (Zhang et al. 2016, as in LOAM: 10); the update is projected off them.
-  double degeneracy_eigenvalue_min = 10.0;
+  /// Residuals above it are down-weighted (Huber). Correct matches of noise-free simulated sweeps
+  /// already sit 1-4 cm off at the true motion (silhouettes of trunks and crowns move with the
+  /// viewpoint, biased along the motion), so 0.1 m let those pull the step ~3 % short; 0.03 m
+  /// cut the per-step error by 10-30 % (rs16 and hdl64, strides 1-5).
+  double huber_threshold_m = 0.03;
+  /// Degeneracy (Zhang et al. 2016, as in LOAM): directions of the normal equations whose
+  /// eigenvalue is below this are not observable and the update is projected off them (they keep
+  /// the prior). The equations are made unit-free first (rotations scaled by the matches' RMS
+  /// lever arm), so an eigenvalue counts matches' worth of information: below 1 the direction is
+  /// known no better than one residual's noise. LOAM's raw 10 mixed m and rad; on simulated
+  /// orchard rows (12-38 flat ground matches, all inside the aisle) it froze roll on 60-80 % of
+  /// the sweeps, and freezing at the constant-velocity prior cost accuracy on large steps.
+  double degeneracy_eigenvalue_min = 1.0;
   double convergence_rotation_rad = 1e-5;
   double convergence_translation_m = 1e-5;
   /// Rounds of (step 1, step 2); another round runs while a round moved the estimate by more
