@@ -78,7 +78,8 @@ def test_kitti_raw_map_is_sharp(kitti_raw_run):
     their estimated poses, lie on the map's surfaces; moving them by 5 cm along the direction
     of travel or turning them by 0.3 deg makes the map worse, so the poses are consistent with
     the map to better than that. (A town street: walls, cars, trees, kerbs; the 0.2 m voxel map
-    and scans that are not motion-compensated leave ~1.4 cm median point-to-plane distance even when sharp.)"""
+    and scans that are not motion-compensated leave ~1.4 cm median point-to-plane distance even
+    when sharp.)"""
     scans, pipeline = kitti_raw_run
     keyframes = set(pipeline.keyframe_scans())
     assert 8 <= len(keyframes) <= 25  # ~1 keyframe per metre over ~17 m
