@@ -50,10 +50,10 @@ TEST(Odometry, RecoversKnownMotion) {
 // Large steps (a fast platform, or a sequence taken at every 3rd-5th sweep): 1.5-2 m and 8-10 deg
 // between two sweeps, from identity (no prior on the first step). Silhouettes of the trunks move
 // with the viewpoint, which biases scan-to-scan matching short by ~1 % of the step here (measured
-// 1.4-1.9 cm; the residuals at the true motion are biased along it, more iterations do not help);
+// 1.2-2.2 cm; the residuals at the true motion are biased along it, more iterations do not help);
 // 2 % of the step plus 5 mm bounds it, and a lost axis or a stall in a local minimum (the initial
-// offset is 2 m against trunks 4 m apart) lands far above. The rotation is not biased: 0.1 deg
-// (measured 0.01-0.04 deg).
+// offset is 2 m against trunks 4 m apart) lands far above. Rotation within 0.15 deg (measured
+// 0.03-0.08 deg).
 TEST(Odometry, RecoversLargeMotion) {
   const synth::Scene scene = synth::orchard_scene();
   const SensorModel sensor = synth::uniform_sensor(16, -15, 15, 1800);
@@ -67,7 +67,7 @@ TEST(Odometry, RecoversLargeMotion) {
     EXPECT_FALSE(r.degenerate);
     EXPECT_LT((r.T_prev_curr.translation() - T_a_b.translation()).norm(), 0.02 * step_m + 0.005)
         << "t = " << r.T_prev_curr.translation().transpose();
-    EXPECT_LT(rotation_error_rad(r.T_prev_curr, T_a_b), deg(0.1));
+    EXPECT_LT(rotation_error_rad(r.T_prev_curr, T_a_b), deg(0.15));
   }
 }
 

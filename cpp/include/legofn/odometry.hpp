@@ -17,11 +17,12 @@ struct OdometryConfig {
   /// A ground point's target plane must be inclined less than this (the targets also hold
   /// non-ground surfaces).
   double max_ground_tilt_rad = 0.35;
-  /// Residuals above it are down-weighted (Huber). Correct matches of noise-free simulated sweeps
-  /// already sit 1-4 cm off at the true motion (silhouettes of trunks and crowns move with the
-  /// viewpoint, biased along the motion), so 0.1 m let those pull the step ~3 % short; 0.03 m
-  /// cut the per-step error by 10-30 % (rs16 and hdl64, strides 1-5).
-  double huber_threshold_m = 0.03;
+  /// Residuals above it are down-weighted (Huber). Correct matches already sit 1-4 cm off at the
+  /// true motion (silhouettes of trunks and crowns move with the viewpoint, biased along the
+  /// motion: scan-to-scan steps come out ~1-3 % short on simulated orchards). 0.03 m cut that
+  /// bias and the per-step error by 10-30 %, but on rough simulated ground it made tz noisier and
+  /// the loop-closed demo cut less consistent (loop pairs 0.5 m off instead of 0.3 m): kept 0.1.
+  double huber_threshold_m = 0.1;
   /// Degeneracy (Zhang et al. 2016, as in LOAM): directions of the normal equations whose
   /// eigenvalue is below this are not observable and the update is projected off them (they keep
   /// the prior). The equations are made unit-free first (rotations scaled by the matches' RMS
