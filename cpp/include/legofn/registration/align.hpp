@@ -25,6 +25,10 @@ std::string to_string(Method method);
 /// Registers source onto target: result.T_target_source maps source points into the target frame.
 /// Both clouds are downsampled with options.downsampling_resolution_m first. Throws InvalidInput
 /// for clouds with fewer than 10 finite points, non-finite values or invalid options.
+/// result.information is the last Gauss-Newton Hessian (sum of J^T M J) for the ICP/GICP family
+/// and the Hessian of the NDT score for ndt and fn: comparable within a method, not across them.
+/// Deterministic: the same input, options and seed give bit-identical results for any
+/// num_threads.
 RegistrationResult align(const PointCloud& source, const PointCloud& target, Method method,
                          const RegistrationOptions& options);
 
