@@ -103,8 +103,17 @@ StepResult solve_step(Pose& T, const Dofs& dofs, const Associate& associate,
                       const OdometryConfig& cfg) {
   StepResult out;
   double lambda = 1e-4;
+  std::vector<Match> matches;
+  int since_association = cfg.reassociate_every;
   for (out.iterations = 1; out.iterations <= cfg.max_iterations; ++out.iterations) {
-    const std::vector<Match> matches = associate(T);
+    // Searching correspondences dominates the cost; as LeGO-LOAM, refresh them every few
+    // iterations, and always before declaring convergence.
+    const bool fresh = since_association >= cfg.reassociate_every;
+    if (fresh) {
+      matches = associate(T);
+      since_association = 0;
+    }
+    ++since_association;
     out.matches = static_cast<int>(matches.size());
     Mat3 H, H_geometry;
     Vec3 g;
@@ -139,7 +148,8 @@ StepResult solve_step(Pose& T, const Dofs& dofs, const Associate& associate,
         lambda *= 10.0;
       }
     }
-    if (!accepted || converged) break;
+    if ((!accepted || converged) && fresh) break;
+    if (!accepted || converged) since_association = cfg.reassociate_every;
   }
   out.iterations = std::min(out.iterations, cfg.max_iterations);
   return out;
@@ -157,16 +167,17 @@ struct Odometry::Targets {
   std::vector<PointCloud> by_row;
   std::vector<std::unique_ptr<KdTree>> row_trees;
 
+  /// rows.size() == points.size() (checked by the caller).
   Targets(const PointCloud& pts, const std::vector<int>& r) : points(pts), rows(r), tree(points) {
-    if (rows.size() != points.size())
-      throw InvalidInput("odometry: " + std::to_string(rows.size()) + " feature rows for " +
-                         std::to_string(points.size()) + " feature points");
     if (points.empty()) return;
     const auto [lo, hi] = std::minmax_element(rows.begin(), rows.end());
     min_row = *lo;
     by_row.resize(static_cast<std::size_t>(*hi - *lo + 1));
     for (std::size_t i = 0; i < points.size(); ++i)
       by_row[static_cast<std::size_t>(rows[i] - min_row)].push_back(points[i]);
+    // Built once, when this scan's features arrive, and searched by the next update. (Building
+    // the row trees with OpenMP was slower on a loaded two-core machine: spinning threads.)
+    row_trees.reserve(by_row.size());
     for (const PointCloud& c : by_row) row_trees.push_back(std::make_unique<KdTree>(c));
   }
 
@@ -203,6 +214,13 @@ Odometry::Odometry(Odometry&&) noexcept = default;
 Odometry& Odometry::operator=(Odometry&&) noexcept = default;
 
 OdometryResult Odometry::update(const ScanFeatures& features) {
+  for (const auto& [points, rows] :
+       {std::pair{&features.edge_less_sharp, &features.edge_less_sharp_row},
+        std::pair{&features.planar_less_flat, &features.planar_less_flat_row}})
+    if (rows->size() != points->size())
+      throw InvalidInput("odometry: " + std::to_string(rows->size()) + " feature rows for " +
+                         std::to_string(points->size()) + " feature points");
+  // This scan's targets are built once, here, and serve the next update.
   auto edges = std::make_unique<Targets>(features.edge_less_sharp, features.edge_less_sharp_row);
   auto planes = std::make_unique<Targets>(features.planar_less_flat, features.planar_less_flat_row);
   OdometryResult result;
@@ -217,8 +235,10 @@ OdometryResult Odometry::update(const ScanFeatures& features) {
   const double min_normal_z = std::cos(config_.max_ground_tilt_rad);
 
   auto plane_matches = [&](const Pose& T) {
+    const auto& queries = features.planar_flat;
     std::vector<PlaneMatch> out;
-    for (const Vec3& q : features.planar_flat) {
+    out.reserve(queries.size());
+    for (const Vec3& q : queries) {
       const Vec3 p = T * q;
       std::size_t j;
       double sq;
@@ -229,10 +249,10 @@ OdometryResult Odometry::update(const ScanFeatures& features) {
       if (!planes_->nearest_near_row(p, row, gap, true, a, max_sq, b) ||
           !planes_->nearest_near_row(p, row, gap, false, a, max_sq, c))
         continue;
-      const Vec3 n = (b - a).cross(c - a);
+      const Vec3 normal = (b - a).cross(c - a);
       // Nearly collinear triples give no reliable normal.
-      if (n.norm() < 0.1 * (b - a).norm() * (c - a).norm()) continue;
-      const Vec3 unit = n.normalized();
+      if (normal.norm() < 0.1 * (b - a).norm() * (c - a).norm()) continue;
+      const Vec3 unit = normal.normalized();
       // Ground queries must meet ground-like planes, not the flank of a trunk near its foot.
       if (std::abs(unit.z()) < min_normal_z) continue;
       out.push_back({q, unit, -unit.dot(a)});
@@ -240,8 +260,10 @@ OdometryResult Odometry::update(const ScanFeatures& features) {
     return out;
   };
   auto line_matches = [&](const Pose& T) {
+    const auto& queries = features.edge_sharp;
     std::vector<LineMatch> out;
-    for (const Vec3& q : features.edge_sharp) {
+    out.reserve(queries.size());
+    for (const Vec3& q : queries) {
       const Vec3 p = T * q;
       std::size_t j;
       double sq;

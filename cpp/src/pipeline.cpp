@@ -1,0 +1,214 @@
+#include "legofn/pipeline.hpp"
+
+#include <chrono>
+
+#include "legofn/error.hpp"
+#include "legofn/registration/align.hpp"
+#include "legofn/voxel_grid.hpp"
+
+namespace legofn {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point& start) {
+  const auto now = Clock::now();
+  const double ms = std::chrono::duration<double, std::milli>(now - start).count();
+  start = now;
+  return ms;
+}
+
+std::optional<LoopCloser> make_loop_closer(const LoopConfig& config) {
+  if (config.method == "none") return std::nullopt;
+  const registration::Method method = registration::method_from_string(config.method);
+  return LoopCloser(config, [method](const PointCloud& source, const PointCloud& target,
+                                     const registration::RegistrationOptions& options) {
+    return registration::align(source, target, method, options);
+  });
+}
+
+}  // namespace
+
+Pipeline::Pipeline(const SensorModel& sensor, const PipelineConfig& config)
+    : config_(config),
+      frontend_(sensor, config.frontend),
+      odometry_(config.odometry),
+      loop_closer_(make_loop_closer(config.loop)),
+      graph_(config.pose_graph),
+      dynamic_filter_(sensor, config.dynamic_removal) {
+  if (config_.mapping.submap_keyframes < 1)
+    throw InvalidInput("pipeline: mapping.submap_keyframes must be >= 1");
+  if (config_.loop.method != "none" && config_.mapping.keyframes.loop_voxel_m <= 0.0)
+    throw InvalidInput("pipeline: loop closure needs mapping.keyframes.loop_voxel_m > 0");
+  const DynamicRemovalConfig& dr = config_.dynamic_removal;
+  if (dr.enabled && (config_.mapping.keyframes.loop_voxel_m <= 0.0 || dr.submap_keyframes < 1))
+    throw InvalidInput(
+        "pipeline: dynamic removal needs mapping.keyframes.loop_voxel_m > 0 and "
+        "dynamic_removal.submap_keyframes >= 1");
+}
+
+ScanFeatures Pipeline::filter_dynamic_objects(const ScanFeatures& features, int scan_index,
+                                              const Pose& T_world_lidar, FrameResult& result) {
+  const DynamicRemovalConfig& dr = config_.dynamic_removal;
+  if (!dr.enabled) return features;
+  PointCloud previous_points = std::move(previous_keyframe_points_);
+  previous_keyframe_points_ = features.ground;
+  previous_keyframe_points_.insert(previous_keyframe_points_.end(), features.segmented.begin(),
+                                   features.segmented.end());
+  if (keyframes_.empty()) return features;  // nothing seen before: no evidence of motion
+
+  // Support: the static map around us, i.e. the (already filtered) loop clouds of the latest
+  // keyframes in the world frame. Free space: the previous keyframe's range image.
+  const int last = static_cast<int>(keyframes_.size()) - 1;
+  const PointCloud submap_world = merge_keyframes(keyframes_, last - dr.submap_keyframes + 1, last,
+                                                  KeyframeCloud::kLoop, Pose::Identity(), 0.0);
+  const KdTree submap_tree(submap_world);
+  const std::vector<bool> dynamic =
+      dynamic_filter_.find_dynamic(features.segmented, features.segmented_label, T_world_lidar,
+                                   &submap_tree, previous_points, keyframes_.back().T_world_lidar);
+  RemovedPoints removed;
+  removed.scan_index = scan_index;
+  ScanFeatures kept =
+      remove_dynamic_points(features, dynamic, dr.feature_radius_m, removed.points_lidar);
+  result.dynamic_points = static_cast<int>(removed.points_lidar.size());
+  total_dynamic_points_ += removed.points_lidar.size();
+  if (!removed.points_lidar.empty()) removed_.push_back(std::move(removed));
+  return kept;
+}
+
+FrameResult Pipeline::process(const Scan& scan) {
+  const auto start = Clock::now();
+  auto lap = start;
+  FrameResult result;
+  result.num_points = static_cast<int>(scan.points.size());
+  const int scan_index = static_cast<int>(anchors_.size());
+
+  // 1-4. Range image, ground, clusters, features, as measured: scan-to-scan odometry matches
+  // two sweeps distorted alike (constant velocity), so the raw pair measures the motion. De-skewing
+  // each sweep with the previous estimate first feeds that estimate back into the next one; we
+  // measured the loop gain above 1 (the estimate oscillated and diverged on simulated data).
+  ScanFeatures features = frontend_.process(scan, Pose::Identity());
+  result.times.features_ms = ms_since(lap);
+
+  const auto num_features = features.edge_less_sharp.size() + features.planar_less_flat.size();
+  if (num_features < static_cast<size_t>(config_.min_feature_points)) {
+    // Nothing to match: extrapolate the last motion. Odometry keeps its previous scan, so the
+    // next update spans the gap and T_world_last_odom_ stays where it was.
+    result.too_few_points = true;
+    result.T_world_lidar = trajectory_pose(scan_index - 1) * last_motion_;
+    record_pose(result.T_world_lidar);
+    result.times.total_ms = ms_since(lap);
+    return result;
+  }
+
+  // 5. Odometry: motion since the previous scan, integrated onto that scan's world pose.
+  const OdometryResult odom = odometry_.update(features);
+  result.degenerate = odom.degenerate;
+  Pose T_world_lidar = T_world_last_odom_ * odom.T_prev_curr;
+  result.times.odometry_ms = ms_since(lap);
+
+  // De-skew for the map: the sweep's own motion (constant velocity over one sweep) moves every
+  // point to the sweep-start pose before scan-to-map matching and before it enters the map.
+  if (config_.frontend.deskew && !scan.time.empty()) {
+    features = frontend_.process(scan, odom.T_prev_curr);
+    result.times.features_ms += ms_since(lap);
+  }
+
+  // 6. Mapping: refine against the sub-map of the latest keyframes.
+  if (submap_) {
+    const MappingConfig& mc = config_.mapping;
+    const MappingResult m =
+        match_scan_to_map(voxel_downsample(features.edge_less_sharp, mc.keyframes.edge_voxel_m),
+                          voxel_downsample(features.planar_less_flat, mc.keyframes.surf_voxel_m),
+                          *submap_, T_world_lidar, mc);
+    T_world_lidar = m.T_world_lidar;
+    result.degenerate = result.degenerate || m.degenerate;
+  }
+  const bool keyframe = keyframes_.empty() ||
+                        is_new_keyframe(keyframes_.back().T_world_lidar.inverse() * T_world_lidar,
+                                        config_.mapping.keyframes);
+  result.times.mapping_ms = ms_since(lap);
+
+  // 7-10. Keyframe: dynamic-object removal, map update, loop closure, pose graph.
+  if (keyframe) {
+    result.is_keyframe = true;
+    result.loop_closed = add_keyframe(features, scan_index, scan.timestamp, T_world_lidar, result);
+    T_world_lidar = keyframes_.back().T_world_lidar;  // corrected if a loop was closed
+  }
+
+  // 11. Transform integration: hang the scan off the latest (optimised) keyframe. The refined
+  // motion extrapolates a scan with too few features.
+  if (!result.loop_closed) last_motion_ = T_world_last_odom_.inverse() * T_world_lidar;
+  T_world_last_odom_ = T_world_lidar;
+  record_pose(T_world_lidar);
+  result.T_world_lidar = T_world_lidar;
+  result.times.total_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  return result;
+}
+
+bool Pipeline::add_keyframe(const ScanFeatures& features, int scan_index, double timestamp_s,
+                            const Pose& T_world_lidar, FrameResult& result) {
+  auto lap = Clock::now();
+  const ScanFeatures kept = filter_dynamic_objects(features, scan_index, T_world_lidar, result);
+  keyframes_.push_back(
+      make_keyframe(kept, scan_index, timestamp_s, T_world_lidar, config_.mapping.keyframes));
+  const int node = graph_.add_node(T_world_lidar);
+  if (node > 0)
+    graph_.add_odometry_edge(node - 1, node, graph_.pose(node - 1).inverse() * T_world_lidar);
+  result.times.mapping_ms += ms_since(lap);
+
+  bool optimised = false;
+  if (loop_closer_) {
+    bool accepted = false;
+    for (const LoopAttempt& attempt : loop_closer_->try_close(keyframes_, node)) {
+      loop_events_.push_back(attempt.event);
+      if (attempt.constraint) {
+        const LoopConstraint& c = *attempt.constraint;
+        graph_.add_loop_edge(c.match_keyframe, c.query_keyframe, c.T_match_query, c.information);
+        accepted = true;
+      }
+    }
+    result.times.loop_ms = ms_since(lap);
+    if (accepted) {
+      optimised = graph_.optimize();
+      if (optimised)
+        for (size_t i = 0; i < keyframes_.size(); ++i)
+          keyframes_[i].T_world_lidar = graph_.pose(static_cast<int>(i));
+      result.times.pose_graph_ms = ms_since(lap);
+    }
+  }
+  // The sub-map follows the new keyframe and any correction of the old ones.
+  submap_ = SubMap::from_keyframes(keyframes_, config_.mapping);
+  result.times.mapping_ms += ms_since(lap);
+  return optimised;
+}
+
+Pose Pipeline::trajectory_pose(int scan_index) const {
+  if (scan_index < 0) return Pose::Identity();
+  const Anchor& a = anchors_[static_cast<size_t>(scan_index)];
+  if (a.keyframe < 0) return a.T_keyframe_lidar;
+  return keyframes_[static_cast<size_t>(a.keyframe)].T_world_lidar * a.T_keyframe_lidar;
+}
+
+void Pipeline::record_pose(const Pose& T_world_lidar) {
+  Anchor a;
+  a.keyframe = static_cast<int>(keyframes_.size()) - 1;
+  a.T_keyframe_lidar =
+      a.keyframe < 0 ? T_world_lidar : keyframes_.back().T_world_lidar.inverse() * T_world_lidar;
+  anchors_.push_back(a);
+}
+
+std::vector<Pose> Pipeline::trajectory() const {
+  std::vector<Pose> poses;
+  poses.reserve(anchors_.size());
+  for (size_t i = 0; i < anchors_.size(); ++i)
+    poses.push_back(trajectory_pose(static_cast<int>(i)));
+  return poses;
+}
+
+PointCloud Pipeline::map() const {
+  return merge_keyframes(keyframes_, 0, static_cast<int>(keyframes_.size()) - 1,
+                         KeyframeCloud::kAll, Pose::Identity(), config_.map_voxel_m);
+}
+
+}  // namespace legofn
