@@ -245,7 +245,7 @@ OdometryResult Odometry::update(const ScanFeatures& features) {
       if (!planes_->tree.nearest(p, j, sq) || sq > max_sq) continue;
       const Vec3& a = planes_->points[j];
       const int row = planes_->rows[j];
-      Vec3 b, c;
+      Vec3 b = Vec3::Zero(), c = Vec3::Zero();  // zero: GCC 12 -Wmaybe-uninitialized
       if (!planes_->nearest_near_row(p, row, gap, true, a, max_sq, b) ||
           !planes_->nearest_near_row(p, row, gap, false, a, max_sq, c))
         continue;

@@ -1,5 +1,10 @@
+#include <algorithm>
 #include <cmath>
+#include <exception>
+#include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "legofn/error.hpp"
 #include "legofn/registration/align.hpp"
@@ -60,6 +65,83 @@ void validate(const RegistrationOptions& o) {
 
 bool needs_covariances(Method m) { return m != Method::kIcp && m != Method::kNdt; }
 
+const std::vector<PointCovariance>* eager(const PreparedCloud& cloud) {
+  return cloud.covariances().empty() ? nullptr : &cloud.covariances();
+}
+
+/// Runs the method; covariances missing from the prepared clouds are computed on demand.
+RegistrationResult run(const PreparedCloud& source, const PreparedCloud& target, Method method,
+                       const RegistrationOptions& options) {
+  LazyCovariances target_covs(target.points(), target.tree(), options.num_neighbors, eager(target));
+  RegistrationResult result;
+  switch (method) {
+    case Method::kIcp:
+      result = detail::align_icp(source, target, options);
+      break;
+    case Method::kPlaneIcp:
+      result = detail::align_plane_icp(source, target, options);
+      break;
+    case Method::kGicp: {
+      LazyCovariances source_covs(source.points(), source.tree(), options.num_neighbors,
+                                  eager(source));
+      result = detail::align_gicp(source, target, source_covs, target_covs, options);
+      break;
+    }
+    case Method::kFasterGicp: {
+      const auto kept = detail::planarity_filter(source, options);
+      result =
+          detail::align_faster_gicp(source, target, target_covs, kept, options, /*refine=*/true);
+      break;
+    }
+    case Method::kNdt:
+      result = detail::align_ndt(source.points(), target, options);
+      break;
+    case Method::kFn: {
+      // The paper's loop registration: the filtered GICP brings the pose into NDT's basin, NDT
+      // on the voxel distributions refines it (section 2.3 steps 3 and 4). NDT scores the
+      // filtered source too: the first filter's points serve both steps.
+      const auto kept = detail::planarity_filter(source, options);
+      const RegistrationResult coarse =
+          detail::align_faster_gicp(source, target, target_covs, kept, options, /*refine=*/false);
+      RegistrationOptions fine_options = options;
+      fine_options.T_target_source_guess = coarse.T_target_source;
+      PointCloud filtered;
+      filtered.reserve(kept.size());
+      for (std::size_t i : kept) filtered.push_back(source.points()[i]);
+      result = detail::align_ndt(filtered, target, fine_options);
+      result.iterations += coarse.iterations;
+      break;
+    }
+  }
+  score(source, target, options.max_correspondence_distance_m, options.num_threads, result);
+  return result;
+}
+
+/// Source and target are independent: with two or more threads each is prepared on its own
+/// half of them, since downsampling and the tree build are serial.
+std::pair<PreparedCloud, PreparedCloud> prepare(const PointCloud& source, const PointCloud& target,
+                                                const RegistrationOptions& options,
+                                                bool source_covs, bool target_covs) {
+  if (options.num_threads < 2)
+    return {PreparedCloud(source, options, source_covs),
+            PreparedCloud(target, options, target_covs)};
+  RegistrationOptions half = options;
+  half.num_threads = std::max(1, options.num_threads / 2);
+  std::optional<PreparedCloud> prepared[2];
+  std::exception_ptr error[2];
+#pragma omp parallel for num_threads(2) schedule(static, 1)
+  for (int c = 0; c < 2; ++c) {
+    try {
+      prepared[c].emplace(c == 0 ? source : target, half, c == 0 ? source_covs : target_covs);
+    } catch (...) {
+      error[c] = std::current_exception();  // exceptions must not leave an OpenMP region
+    }
+  }
+  for (const auto& e : error)
+    if (e) std::rethrow_exception(e);
+  return {std::move(*prepared[0]), std::move(*prepared[1])};
+}
+
 }  // namespace
 
 Method method_from_string(const std::string& name) {
@@ -94,10 +176,14 @@ std::string to_string(Method method) {
 RegistrationResult align(const PointCloud& source, const PointCloud& target, Method method,
                          const RegistrationOptions& options) {
   validate(options);
-  const bool covs = needs_covariances(method);
-  const PreparedCloud prepared_source(source, options, covs);
-  const PreparedCloud prepared_target(target, options, covs);
-  return align(prepared_source, prepared_target, method, options);
+  // GICP computes covariances for the matched points only; the filters of faster_gicp and fn
+  // read every source roughness, and plane_icp every target normal.
+  const bool filtered = method == Method::kFasterGicp || method == Method::kFn;
+  const bool source_covs = filtered || method == Method::kPlaneIcp;
+  const bool target_covs = method == Method::kPlaneIcp;
+  const auto [prepared_source, prepared_target] =
+      prepare(source, target, options, source_covs, target_covs);
+  return run(prepared_source, prepared_target, method, options);
 }
 
 RegistrationResult align(const PreparedCloud& source, const PreparedCloud& target, Method method,
@@ -106,44 +192,7 @@ RegistrationResult align(const PreparedCloud& source, const PreparedCloud& targe
   if (needs_covariances(method) && (source.covariances().empty() || target.covariances().empty()))
     throw InvalidInput("registration: " + to_string(method) +
                        " needs clouds prepared with covariances");
-  RegistrationResult result;
-  switch (method) {
-    case Method::kIcp:
-      result = detail::align_icp(source, target, options);
-      break;
-    case Method::kPlaneIcp:
-      result = detail::align_plane_icp(source, target, options);
-      break;
-    case Method::kGicp:
-      result = detail::align_gicp(source, target, options);
-      break;
-    case Method::kFasterGicp: {
-      const auto kept = detail::planarity_filter(source, options);
-      result = detail::align_faster_gicp(source, target, kept, options, /*refine=*/true);
-      break;
-    }
-    case Method::kNdt:
-      result = detail::align_ndt(source.points(), target, options);
-      break;
-    case Method::kFn: {
-      // The paper's loop registration: the filtered GICP brings the pose into NDT's basin, NDT
-      // on the voxel distributions refines it (section 2.3 steps 3 and 4). NDT scores the
-      // filtered source too: the first filter's points serve both steps.
-      const auto kept = detail::planarity_filter(source, options);
-      const RegistrationResult coarse =
-          detail::align_faster_gicp(source, target, kept, options, /*refine=*/false);
-      RegistrationOptions fine_options = options;
-      fine_options.T_target_source_guess = coarse.T_target_source;
-      PointCloud filtered;
-      filtered.reserve(kept.size());
-      for (std::size_t i : kept) filtered.push_back(source.points()[i]);
-      result = detail::align_ndt(filtered, target, fine_options);
-      result.iterations += coarse.iterations;
-      break;
-    }
-  }
-  score(source, target, options.max_correspondence_distance_m, options.num_threads, result);
-  return result;
+  return run(source, target, method, options);
 }
 
 }  // namespace legofn::registration

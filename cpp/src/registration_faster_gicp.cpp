@@ -81,6 +81,7 @@ namespace {
 struct FasterGicpProblem {
   const PreparedCloud& source;
   const PreparedCloud& target;
+  LazyCovariances& target_covs;
   const RegistrationOptions& options;
   const std::vector<std::size_t>& points;  // source indices kept by filter 1
   // Per kept point, refreshed by associate(): target match, residual metric, filter 2 decision.
@@ -99,16 +100,21 @@ struct FasterGicpProblem {
         options.max_correspondence_distance_m * options.max_correspondence_distance_m;
     const Mat3& R = T.linear();
     parallel_for(n, options.num_threads, [&](std::size_t k) {
-      const std::size_t i = points[k];
-      const Vec3 Ta = T * source.points()[i];
       double sq = 0.0;
-      if (!target.tree().nearest(Ta, match[k], sq) || sq > max_sq) return;
-      const Mat3 C = target.covariances()[match[k]].covariance +
-                     R * source.covariances()[i].covariance * R.transpose();
+      if (target.tree().nearest(T * source.points()[points[k]], match[k], sq) && sq <= max_sq)
+        use[k] = 1;
+      else
+        match[k] = target.size();
+    });
+    target_covs.require(match, options.num_threads);
+    parallel_for(n, options.num_threads, [&](std::size_t k) {
+      if (!use[k]) return;
+      const std::size_t i = points[k];
+      const Mat3 C =
+          target_covs[match[k]].covariance + R * source.covariances()[i].covariance * R.transpose();
       metric[k] = C.inverse();
-      const Vec3 r = target.points()[match[k]] - Ta;
+      const Vec3 r = target.points()[match[k]] - T * source.points()[i];
       residual[k] = r.dot(metric[k] * r);  // eq. 5
-      use[k] = 1;
     });
     if (all) return;
     std::vector<std::size_t> associated;
@@ -145,9 +151,10 @@ struct FasterGicpProblem {
 }  // namespace
 
 RegistrationResult align_faster_gicp(const PreparedCloud& source, const PreparedCloud& target,
+                                     LazyCovariances& target_covs,
                                      const std::vector<std::size_t>& kept,
                                      const RegistrationOptions& options, bool refine) {
-  FasterGicpProblem problem{source, target, options, kept, {}, {}, {}, {}};
+  FasterGicpProblem problem{source, target, target_covs, options, kept, {}, {}, {}, {}};
   return gauss_newton(problem, problem.points.size(), options, /*filter=*/true, refine);
 }
 

@@ -1,7 +1,8 @@
 // Point-to-point ICP, point-to-plane ICP and GICP: one Gauss-Newton loop, three residuals.
-// Each linearize() finds the nearest target point of T * a itself, so the search and the
-// accumulation share one parallel pass.
+// ICP's linearize() finds the nearest target point of T * a itself, so the search and the
+// accumulation share one parallel pass; GICP searches first (see GicpProblem).
 #include <Eigen/LU>
+#include <vector>
 
 #include "legofn/registration/methods.hpp"
 #include "legofn/registration/optimizer.hpp"
@@ -64,18 +65,43 @@ struct PlaneIcpProblem : NearestProblem {
   }
 };
 
-struct GicpProblem : NearestProblem {
+/// GICP searches every match first, so that the covariances of exactly the matched points can be
+/// computed (once, lazily) before the linearisation.
+struct GicpProblem {
+  const PreparedCloud& source;
+  const PreparedCloud& target;
+  LazyCovariances& source_covs;
+  LazyCovariances& target_covs;
+  double max_sq_dist;
+  int num_threads;
+  std::vector<std::size_t> match;  // target index of each source point, size() when none
+  std::vector<std::size_t> matched_sources;
+
+  void associate(const Pose& T, int, bool) {
+    const std::size_t none = target.size();
+    match.resize(source.size());
+    parallel_for(source.size(), num_threads, [&](std::size_t i) {
+      double sq = 0.0;
+      if (!target.tree().nearest(T * source.points()[i], match[i], sq) || sq > max_sq_dist)
+        match[i] = none;
+    });
+    matched_sources.clear();
+    for (std::size_t i = 0; i < match.size(); ++i)
+      if (match[i] != none) matched_sources.push_back(i);
+    source_covs.require(matched_sources, num_threads);
+    target_covs.require(match, num_threads);
+  }
+
   void linearize(std::size_t i, const Pose& T, LinearSystem& acc) const {
-    Vec3 Ta;
-    std::size_t j = 0;
-    if (!nearest(i, T, Ta, j)) return;
+    const std::size_t j = match[i];
+    if (j == target.size()) return;
+    const Vec3& a = source.points()[i];
     const Mat3& R = T.linear();
     // Segal et al.: the residual's covariance is C_target + R C_source R^T (paper eq. 5).
-    const Mat3 C =
-        target.covariances()[j].covariance + R * source.covariances()[i].covariance * R.transpose();
+    const Mat3 C = target_covs[j].covariance + R * source_covs[i].covariance * R.transpose();
     const Mat3 M = C.inverse();
-    const Vec3 r = target.points()[j] - Ta;
-    const auto J = residual_jacobian(T, source.points()[i]);
+    const Vec3 r = target.points()[j] - T * a;
+    const auto J = residual_jacobian(T, a);
     const Eigen::Matrix<double, 6, 3> JtM = J.transpose() * M;
     acc.H.noalias() += JtM * J;
     acc.b.noalias() += JtM * r;
@@ -101,9 +127,11 @@ RegistrationResult align_plane_icp(const PreparedCloud& source, const PreparedCl
 }
 
 RegistrationResult align_gicp(const PreparedCloud& source, const PreparedCloud& target,
+                              LazyCovariances& source_covs, LazyCovariances& target_covs,
                               const RegistrationOptions& options) {
   const double gate = options.max_correspondence_distance_m;
-  GicpProblem problem{{source, target, gate * gate}};
+  GicpProblem problem{source, target, source_covs, target_covs, gate * gate, options.num_threads,
+                      {},     {}};
   return gauss_newton(problem, source.size(), options);
 }
 

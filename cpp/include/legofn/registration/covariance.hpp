@@ -1,5 +1,6 @@
 #pragma once
 
+#include <cstddef>
 #include <vector>
 
 #include "legofn/kdtree.hpp"
@@ -18,9 +19,41 @@ struct PointCovariance {
   double roughness = 1.0;
 };
 
-/// Covariance of each point's k nearest neighbours (itself included), in parallel. Points with
-/// fewer than 5 neighbours, or a degenerate neighbourhood, get the identity and roughness 1.
+/// Covariance of point i's k nearest neighbours (itself included). Fewer than 5 neighbours, or
+/// a degenerate neighbourhood, give the identity and roughness 1.
+PointCovariance estimate_covariance(const PointCloud& cloud, const KdTree& tree, std::size_t i,
+                                    int num_neighbors);
+
+/// estimate_covariance for every point, in parallel.
 std::vector<PointCovariance> estimate_covariances(const PointCloud& cloud, const KdTree& tree,
                                                   int num_neighbors, int num_threads);
+
+/// Covariances computed on first use. GICP needs them only for the points it matches (a third
+/// to a half of a loop target's points are never matched), and the kNN behind each one is the
+/// most expensive step of the registration. Entries equal estimate_covariances' exactly.
+class LazyCovariances {
+ public:
+  /// With eager (the covariances of a PreparedCloud), require() does nothing.
+  LazyCovariances(const PointCloud& cloud, const KdTree& tree, int num_neighbors,
+                  const std::vector<PointCovariance>* eager = nullptr);
+
+  /// Computes the entries of indices not computed yet, in parallel. Indices >= size() are
+  /// skipped (the "no match" marker).
+  void require(const std::vector<std::size_t>& indices, int num_threads);
+
+  /// Valid after require() covered i.
+  const PointCovariance& operator[](std::size_t i) const { return (*values_)[i]; }
+
+  std::size_t num_computed() const { return num_computed_; }
+
+ private:
+  const PointCloud& cloud_;
+  const KdTree& tree_;
+  int num_neighbors_;
+  std::vector<PointCovariance> own_;
+  std::vector<char> ready_;
+  const std::vector<PointCovariance>* values_;
+  std::size_t num_computed_ = 0;
+};
 
 }  // namespace legofn::registration

@@ -3,6 +3,7 @@
 #include <cstddef>
 #include <vector>
 
+#include "legofn/registration/covariance.hpp"
 #include "legofn/registration/prepared_cloud.hpp"
 #include "legofn/registration/result.hpp"
 
@@ -14,7 +15,9 @@ RegistrationResult align_icp(const PreparedCloud& source, const PreparedCloud& t
                              const RegistrationOptions& options);
 RegistrationResult align_plane_icp(const PreparedCloud& source, const PreparedCloud& target,
                                    const RegistrationOptions& options);
+/// GICP; the covariances are taken from the caches, computed for the matched points only.
 RegistrationResult align_gicp(const PreparedCloud& source, const PreparedCloud& target,
+                              LazyCovariances& source_covs, LazyCovariances& target_covs,
                               const RegistrationOptions& options);
 /// Faster_GICP's first filter (eq. 1-4): indices of the source points kept for matching.
 std::vector<std::size_t> planarity_filter(const PreparedCloud& source,
@@ -23,7 +26,10 @@ std::vector<std::size_t> planarity_filter(const PreparedCloud& source,
 /// GICP on the source points kept by planarity_filter, with the residual filter (eq. 5).
 /// refine: once the filtered iterations converge, iterate on every association of the kept
 /// points (standalone faster_gicp); fn skips it because NDT refines the result.
+/// The source needs its covariances (the filter reads every roughness); the target's come from
+/// target_covs, for the matched points only.
 RegistrationResult align_faster_gicp(const PreparedCloud& source, const PreparedCloud& target,
+                                     LazyCovariances& target_covs,
                                      const std::vector<std::size_t>& kept,
                                      const RegistrationOptions& options, bool refine);
 
