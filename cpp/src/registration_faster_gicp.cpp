@@ -92,7 +92,7 @@ struct FasterGicpProblem {
 
   void associate(const Pose& T, int /*iteration*/, bool all) {
     const std::size_t n = points.size();
-    match.resize(n);
+    if (match.size() != n) match.assign(n, target.size());
     metric.resize(n);
     residual.resize(n);
     use.assign(n, 0);
@@ -100,11 +100,9 @@ struct FasterGicpProblem {
         options.max_correspondence_distance_m * options.max_correspondence_distance_m;
     const Mat3& R = T.linear();
     parallel_for(n, options.num_threads, [&](std::size_t k) {
-      double sq = 0.0;
-      if (target.tree().nearest(T * source.points()[points[k]], match[k], sq) && sq <= max_sq)
-        use[k] = 1;
-      else
-        match[k] = target.size();
+      nearest_warm_started(target.tree(), target.points(), T * source.points()[points[k]], max_sq,
+                           match[k]);
+      use[k] = match[k] < target.size();
     });
     target_covs.require(match, options.num_threads);
     parallel_for(n, options.num_threads, [&](std::size_t k) {

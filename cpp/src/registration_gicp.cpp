@@ -79,11 +79,10 @@ struct GicpProblem {
 
   void associate(const Pose& T, int, bool) {
     const std::size_t none = target.size();
-    match.resize(source.size());
+    if (match.size() != source.size()) match.assign(source.size(), none);
     parallel_for(source.size(), num_threads, [&](std::size_t i) {
-      double sq = 0.0;
-      if (!target.tree().nearest(T * source.points()[i], match[i], sq) || sq > max_sq_dist)
-        match[i] = none;
+      nearest_warm_started(target.tree(), target.points(), T * source.points()[i], max_sq_dist,
+                           match[i]);
     });
     matched_sources.clear();
     for (std::size_t i = 0; i < match.size(); ++i)

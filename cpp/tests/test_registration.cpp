@@ -168,9 +168,15 @@ TEST(Registration, PreparedTargetReusedGivesSameResult) {
   const auto o = options_from(Pose::Identity());
   const reg::PreparedCloud prepared_target(target, o);
   const reg::PreparedCloud prepared_source(source, o);
-  const auto direct = reg::align(source, target, reg::Method::kGicp, o);
-  const auto reused = reg::align(prepared_source, prepared_target, reg::Method::kGicp, o);
-  EXPECT_EQ(direct.T_target_source.matrix(), reused.T_target_source.matrix());
+  // align() on raw clouds computes covariances lazily, for the matched points only; the
+  // prepared clouds hold all of them: the results must be bit-identical.
+  for (const auto method : {reg::Method::kGicp, reg::Method::kFasterGicp, reg::Method::kFn}) {
+    const auto direct = reg::align(source, target, method, o);
+    const auto reused = reg::align(prepared_source, prepared_target, method, o);
+    EXPECT_EQ(direct.T_target_source.matrix(), reused.T_target_source.matrix())
+        << reg::to_string(method);
+    EXPECT_EQ(direct.information, reused.information) << reg::to_string(method);
+  }
   const reg::PreparedCloud no_covs(target, o, false);
   EXPECT_THROW(reg::align(prepared_source, no_covs, reg::Method::kGicp, o), legofn::InvalidInput);
 }

@@ -3,10 +3,12 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <limits>
 #include <vector>
 
+#include "legofn/kdtree.hpp"
 #include "legofn/registration/result.hpp"
 #include "legofn/types.hpp"
 
@@ -51,6 +53,22 @@ void parallel_for(std::size_t n, int num_threads, PerItem&& per_item) {
 #pragma omp parallel for num_threads(std::max(1, num_threads)) schedule(dynamic, 256)
   for (std::ptrdiff_t i = 0; i < static_cast<std::ptrdiff_t>(n); ++i)
     per_item(static_cast<std::size_t>(i));
+}
+
+/// Nearest point of tree (built over points) to q within sqrt(max_sq_dist), inclusive. match holds
+/// the previous iteration's match (tree.size() when none): its distance bounds the search, which
+/// then only has to look for something closer, so the result is exact and, once the pose
+/// settles, much cheaper. On return match is the new match, or tree.size() when none.
+inline void nearest_warm_started(const KdTree& tree, const PointCloud& points, const Vec3& q,
+                                 double max_sq_dist, std::size_t& match) {
+  double bound = max_sq_dist;
+  const std::size_t previous = match;
+  if (previous < tree.size()) bound = std::min(bound, (points[previous] - q).squaredNorm());
+  double sq = 0.0;
+  std::size_t found = 0;
+  // nextafter: the search keeps points strictly closer than its bound.
+  const bool hit = tree.knn_within(q, 1, std::nextafter(bound, HUGE_VAL), &found, &sq) == 1;
+  match = hit ? found : tree.size();
 }
 
 inline Mat3 skew(const Vec3& v) {

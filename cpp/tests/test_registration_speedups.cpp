@@ -1,0 +1,119 @@
+// The exact shortcuts behind registration's speed: the bounded KD-tree search, the warm-started
+// nearest neighbour and covariances computed on demand must give what the plain versions give.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <numeric>
+#include <random>
+#include <vector>
+
+#include "legofn/kdtree.hpp"
+#include "legofn/registration/covariance.hpp"
+#include "legofn/registration/optimizer.hpp"
+
+namespace reg = legofn::registration;
+using legofn::KdTree;
+using legofn::PointCloud;
+using legofn::Vec3;
+
+namespace {
+
+/// Random points, a tenth of them duplicated (ties) and a flat patch (degenerate splits).
+PointCloud cloud_with_ties(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-5.0, 5.0);
+  PointCloud c;
+  for (int i = 0; i < n; ++i) c.emplace_back(u(rng), u(rng), i % 3 == 0 ? 0.0 : u(rng));
+  for (int i = 0; i < n / 10; ++i) c.push_back(c[static_cast<std::size_t>(i * 7 % n)]);
+  return c;
+}
+
+std::vector<double> brute_sq_dists(const PointCloud& c, const Vec3& q) {
+  std::vector<double> d;
+  for (const Vec3& p : c) d.push_back((p - q).squaredNorm());
+  return d;
+}
+
+TEST(KdTreeSearch, BoundedKnnMatchesBruteForce) {
+  const PointCloud cloud = cloud_with_ties(3000, 5);
+  const PointCloud queries = cloud_with_ties(40, 6);
+  for (int leaf : {1, 10, 64}) {
+    const KdTree tree(cloud, leaf);
+    for (const Vec3& q : queries) {
+      const std::vector<double> d = brute_sq_dists(cloud, q);
+      std::vector<double> sorted = d;
+      std::sort(sorted.begin(), sorted.end());
+      for (double bound : {0.04, 1.0, 1e300}) {
+        std::size_t idx[20];
+        double sq[20];
+        const std::size_t found = tree.knn_within(q, 20, bound, idx, sq);
+        const auto inside = static_cast<std::size_t>(
+            std::lower_bound(sorted.begin(), sorted.end(), bound) - sorted.begin());
+        ASSERT_EQ(found, std::min<std::size_t>(20, inside));
+        for (std::size_t k = 0; k < found; ++k) {
+          EXPECT_EQ(sq[k], sorted[k]);
+          EXPECT_EQ(d[idx[k]], sq[k]);
+        }
+      }
+    }
+  }
+}
+
+TEST(KdTreeSearch, LeafOrderIsAPermutationAndKBeyondSizeReturnsAll) {
+  const PointCloud cloud = cloud_with_ties(100, 7);
+  const KdTree tree(cloud, 4);
+  std::vector<std::size_t> order = tree.leaf_order();
+  std::sort(order.begin(), order.end());
+  std::vector<std::size_t> expected(cloud.size());
+  std::iota(expected.begin(), expected.end(), std::size_t{0});
+  EXPECT_EQ(order, expected);
+  std::vector<std::size_t> idx(200);
+  std::vector<double> sq(200);
+  EXPECT_EQ(tree.knn(Vec3::Zero(), 200, idx.data(), sq.data()), cloud.size());
+  EXPECT_TRUE(std::is_sorted(sq.begin(), sq.begin() + static_cast<std::ptrdiff_t>(cloud.size())));
+}
+
+TEST(KdTreeSearch, WarmStartedNearestEqualsFreshSearch) {
+  const PointCloud cloud = cloud_with_ties(2000, 8);
+  const KdTree tree(cloud);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(-6.0, 6.0);
+  std::uniform_int_distribution<std::size_t> any(0, cloud.size());  // size() = no previous match
+  const double gate_sq = 0.25;
+  for (int t = 0; t < 500; ++t) {
+    const Vec3 q(u(rng), u(rng), u(rng));
+    std::size_t match = any(rng);
+    reg::detail::nearest_warm_started(tree, cloud, q, gate_sq, match);
+    const std::vector<double> d = brute_sq_dists(cloud, q);
+    const double best = *std::min_element(d.begin(), d.end());
+    if (best > gate_sq) {
+      EXPECT_EQ(match, cloud.size());
+    } else {
+      ASSERT_LT(match, cloud.size());
+      EXPECT_EQ(d[match], best);
+    }
+  }
+}
+
+TEST(LazyCovariances, EqualEagerOnesAndComputeEachOnce) {
+  const PointCloud cloud = cloud_with_ties(1500, 10);
+  const KdTree tree(cloud);
+  const auto eager = reg::estimate_covariances(cloud, tree, 20, 1);
+  reg::LazyCovariances lazy(cloud, tree, 20);
+  const std::vector<std::size_t> wanted = {5, 900, 5, 17, cloud.size(), 1499, 17};
+  lazy.require(wanted, 2);
+  EXPECT_EQ(lazy.num_computed(), 4u);  // duplicates and the no-match marker skipped
+  lazy.require({900, 3}, 1);
+  EXPECT_EQ(lazy.num_computed(), 5u);
+  for (std::size_t i : {3ul, 5ul, 17ul, 900ul, 1499ul}) {
+    EXPECT_EQ(lazy[i].covariance, eager[i].covariance);
+    EXPECT_EQ(lazy[i].normal, eager[i].normal);
+    EXPECT_EQ(lazy[i].roughness, eager[i].roughness);
+  }
+  reg::LazyCovariances from_eager(cloud, tree, 20, &eager);
+  from_eager.require(wanted, 1);
+  EXPECT_EQ(from_eager.num_computed(), 0u);
+  EXPECT_EQ(from_eager[42].covariance, eager[42].covariance);
+}
+
+}  // namespace
