@@ -2,19 +2,70 @@
 
 #include <cmath>
 #include <cstdint>
-#include <unordered_map>
+#include <vector>
 
 namespace legofn {
 
 namespace {
 
-struct VoxelKeyHash {
-  std::size_t operator()(const Eigen::Vector3i& k) const {
-    // Large primes (Teschner et al. 2003 spatial hashing).
-    return (static_cast<std::size_t>(k.x()) * 73856093u) ^
-           (static_cast<std::size_t>(k.y()) * 19349669u) ^
-           (static_cast<std::size_t>(k.z()) * 83492791u);
+/// Voxel -> output slot, open addressing with linear probing. Downsampling is on every
+/// registration's path; std::unordered_map allocates a node per voxel and cost 2-3x as much.
+class VoxelTable {
+ public:
+  static constexpr std::uint32_t kEmpty = UINT32_MAX;
+
+  explicit VoxelTable(std::size_t expected) { resize(expected); }
+
+  /// The slot of key, or kEmpty after reserving a place for it: then call insert(slot).
+  std::uint32_t& find_or_reserve(const Eigen::Vector3i& key) {
+    if (2 * (size_ + 1) > entries_.size()) rehash();
+    std::size_t h = index(key);
+    while (entries_[h].slot != kEmpty && entries_[h].key != key) h = (h + 1) & mask_;
+    if (entries_[h].slot == kEmpty) {
+      entries_[h].key = key;
+      ++size_;
+    }
+    return entries_[h].slot;
   }
+
+ private:
+  struct Entry {
+    Eigen::Vector3i key = Eigen::Vector3i::Zero();
+    std::uint32_t slot = kEmpty;
+  };
+
+  std::size_t index(const Eigen::Vector3i& k) const {
+    // Teschner et al. (2003) primes, then a Fibonacci multiply so the high bits mix all axes.
+    const std::uint64_t h =
+        (static_cast<std::uint64_t>(static_cast<std::uint32_t>(k.x())) * 73856093u) ^
+        (static_cast<std::uint64_t>(static_cast<std::uint32_t>(k.y())) * 19349669u) ^
+        (static_cast<std::uint64_t>(static_cast<std::uint32_t>(k.z())) * 83492791u);
+    return static_cast<std::size_t>((h * 0x9E3779B97F4A7C15ull) >> shift_);
+  }
+
+  void resize(std::size_t expected) {
+    int bits = 4;
+    while ((std::size_t{1} << bits) < 2 * expected) ++bits;
+    entries_.assign(std::size_t{1} << bits, Entry{});
+    mask_ = entries_.size() - 1;
+    shift_ = 64 - bits;
+  }
+
+  void rehash() {
+    std::vector<Entry> old;
+    old.swap(entries_);
+    resize(2 * size_ + 2);
+    for (const Entry& e : old) {
+      if (e.slot == kEmpty) continue;
+      std::size_t h = index(e.key);
+      while (entries_[h].slot != kEmpty) h = (h + 1) & mask_;
+      entries_[h] = e;
+    }
+  }
+
+  std::vector<Entry> entries_;
+  std::size_t mask_ = 0, size_ = 0;
+  int shift_ = 0;
 };
 
 }  // namespace
@@ -22,20 +73,21 @@ struct VoxelKeyHash {
 PointCloud voxel_downsample(const PointCloud& cloud, double resolution_m) {
   if (resolution_m <= 0.0) return cloud;
   const double inv = 1.0 / resolution_m;
-  std::unordered_map<Eigen::Vector3i, std::size_t, VoxelKeyHash> slot;
-  slot.reserve(cloud.size());
+  // A 0.1-0.5 m grid keeps a fifth of a LiDAR scan or less; the table grows if not.
+  VoxelTable table(cloud.size() / 4 + 16);
   PointCloud sums;
   std::vector<int> counts;
   for (const Vec3& p : cloud) {
     if (!p.allFinite()) continue;
     const Eigen::Vector3i key = (p * inv).array().floor().cast<int>();
-    auto [it, inserted] = slot.try_emplace(key, sums.size());
-    if (inserted) {
+    std::uint32_t& slot = table.find_or_reserve(key);
+    if (slot == VoxelTable::kEmpty) {
+      slot = static_cast<std::uint32_t>(sums.size());
       sums.push_back(p);
       counts.push_back(1);
     } else {
-      sums[it->second] += p;
-      ++counts[it->second];
+      sums[slot] += p;
+      ++counts[slot];
     }
   }
   for (std::size_t i = 0; i < sums.size(); ++i) sums[i] /= counts[i];
