@@ -1,6 +1,7 @@
 """Registration benchmark: legofn against small_gicp, Open3D and PCL on the same pairs.
 
     .venv/bin/python benchmarks/registration.py [--repeats 3] [--markdown]
+    .venv/bin/python benchmarks/registration.py --repeats 1 --pairs kitti00 --threads 1  # quick
 
 Every method gets the same raw clouds, the same 0.25 m downsampling (timed: each call starts
 from raw points), the same 1 m correspondence gate, 64 iterations at most, the same
@@ -206,9 +207,11 @@ def pcl_runner(exe: Path, kind: str, workdir: Path) -> Callable[..., tuple[np.nd
     return run
 
 
-def measure(threads: int, repeats: int) -> list[dict]:
+def measure(threads: int, repeats: int, only: str | None) -> list[dict]:
     """Runs in a child process with OMP_NUM_THREADS = threads; returns one row per run."""
     pairs = {**kitti_pairs(), **av2_pair(), **sim_pairs()}
+    if only:
+        pairs = {name: pair for name, pair in pairs.items() if only in name}
     runners: dict[str, Callable] = {
         f"legofn {m}": legofn_runner(m, threads) for m in ("gicp", "faster_gicp", "ndt", "fn")
     }
@@ -255,23 +258,47 @@ def table(rows: list[dict], markdown: bool) -> str:
     return "\n".join(fmt.format(*line) for line in [head, *lines])
 
 
+def goal_check(rows: list[dict]) -> str:
+    """The speed goal, per pair and thread count: our gicp and fn each take no more time than
+    small_gicp's GICP, at equal or better error. "equal" allows 0.1 cm and 0.005 degrees."""
+    by_key = {(r["pair"], r["threads"], r["method"]): r for r in rows}
+    lines = ["goal: legofn gicp and fn take <= small_gicp GICP's time, at equal or better error"]
+    for (pair, threads, method), r in by_key.items():
+        if method not in ("legofn gicp", "legofn fn"):
+            continue
+        base = by_key[(pair, threads, "small_gicp GICP")]
+        ratio = r["time_ms"] / base["time_ms"]
+        t_ok = r["t_err_cm"] <= base["t_err_cm"] + 0.1
+        r_ok = r["r_err_deg"] <= base["r_err_deg"] + 0.005
+        lines.append(
+            f"  {pair:<22} {threads} thr  {method:<12} time x{ratio:.2f} "
+            f"({'met' if ratio <= 1.0 else 'NOT met'}), "
+            f"t {r['t_err_cm']:.2f} vs {base['t_err_cm']:.2f} cm ({'ok' if t_ok else 'worse'}), "
+            f"r {r['r_err_deg']:.3f} vs {base['r_err_deg']:.3f} deg ({'ok' if r_ok else 'worse'})"
+        )
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--markdown", action="store_true", help="print a Markdown table")
+    parser.add_argument("--pairs", help="only the pairs whose name contains this (e.g. kitti00)")
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="thread counts")
     parser.add_argument("--child-threads", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child_threads:
-        print(json.dumps(measure(args.child_threads, args.repeats)))
+        print(json.dumps(measure(args.child_threads, args.repeats, args.pairs)))
         return
     ensure_python_peers()
     if ensure_pcl_bench() is None:
         print("PCL rows skipped", file=sys.stderr)
     rows = []
-    for threads in (1, 2):
+    for threads in args.threads:
         env = dict(os.environ, OMP_NUM_THREADS=str(threads))
         cmd = [sys.executable, __file__, "--child-threads", str(threads), "--repeats"]
-        out = subprocess.run([*cmd, str(args.repeats)], env=env, capture_output=True, text=True)
+        cmd += [str(args.repeats), *(["--pairs", args.pairs] if args.pairs else [])]
+        out = subprocess.run(cmd, env=env, capture_output=True, text=True)
         if out.returncode != 0:
             sys.exit(out.stderr)
         rows += json.loads(out.stdout.strip().splitlines()[-1])
@@ -281,8 +308,15 @@ def main() -> None:
     if cpuinfo.exists():
         names = [x for x in cpuinfo.read_text().splitlines() if x.startswith("model name")]
         cpu = names[0].split(":", 1)[1].strip() if names else cpu
-    print(f"# {platform.node()} {cpu}, {os.cpu_count()} cpus, {when}")
+    load = (
+        " ".join(Path("/proc/loadavg").read_text().split()[:3])
+        if Path("/proc/loadavg").exists()
+        else "?"
+    )
+    print(f"# {platform.node()} {cpu}, {os.cpu_count()} cpus, {when}, load average {load}")
     print(table(rows, args.markdown))
+    print()
+    print(goal_check(rows))
 
 
 if __name__ == "__main__":
