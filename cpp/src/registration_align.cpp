@@ -33,7 +33,9 @@ void score(const PreparedCloud& source, const PreparedCloud& target, double max_
       source.size(), num_threads, [&](std::size_t i, FitnessSum& acc) {
         std::size_t j = 0;
         double sq = 0.0;
-        if (target.tree().nearest(T * source.points()[i], j, sq) && sq <= max_sq) {
+        // The gate bounds the search (knn_within keeps points strictly inside its bound).
+        if (target.tree().knn_within(T * source.points()[i], 1, std::nextafter(max_sq, HUGE_VAL),
+                                     &j, &sq) == 1) {
           acc.sq_dist += sq;
           ++acc.count;
         }

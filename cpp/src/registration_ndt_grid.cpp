@@ -30,6 +30,7 @@ NdtGrid::NdtGrid(const PointCloud& points, double resolution_m, int min_points)
     : resolution_m_(resolution_m) {
   const double inv = 1.0 / resolution_m;
   std::unordered_map<std::int64_t, std::size_t> slot;
+  slot.reserve(points.size() / 4 + 16);
   std::vector<Moments> moments;
   std::vector<std::int64_t> keys;
   for (const Vec3& p : points) {
