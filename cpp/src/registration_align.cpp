@@ -74,6 +74,7 @@ const std::vector<PointCovariance>* eager(const PreparedCloud& cloud) {
 /// Runs the method; covariances missing from the prepared clouds are computed on demand.
 RegistrationResult run(const PreparedCloud& source, const PreparedCloud& target, Method method,
                        const RegistrationOptions& options) {
+  LazyCovariances source_covs(source.points(), source.tree(), options.num_neighbors, eager(source));
   LazyCovariances target_covs(target.points(), target.tree(), options.num_neighbors, eager(target));
   RegistrationResult result;
   switch (method) {
@@ -83,16 +84,14 @@ RegistrationResult run(const PreparedCloud& source, const PreparedCloud& target,
     case Method::kPlaneIcp:
       result = detail::align_plane_icp(source, target, options);
       break;
-    case Method::kGicp: {
-      LazyCovariances source_covs(source.points(), source.tree(), options.num_neighbors,
-                                  eager(source));
+    case Method::kGicp:
       result = detail::align_gicp(source, target, source_covs, target_covs, options);
       break;
-    }
     case Method::kFasterGicp: {
-      const auto kept = detail::planarity_filter(source, options);
-      result =
-          detail::align_faster_gicp(source, target, target_covs, kept, options, /*refine=*/true);
+      source_covs.require_all(options.num_threads);
+      const auto kept = detail::planarity_filter(source_covs, source.size(), options);
+      result = detail::align_faster_gicp(source, target, source_covs, target_covs, kept, options,
+                                         /*refine=*/true);
       break;
     }
     case Method::kNdt:
@@ -102,9 +101,10 @@ RegistrationResult run(const PreparedCloud& source, const PreparedCloud& target,
       // The paper's loop registration: the filtered GICP brings the pose into NDT's basin, NDT
       // on the voxel distributions refines it (section 2.3 steps 3 and 4). NDT scores the
       // filtered source too: the first filter's points serve both steps.
-      const auto kept = detail::planarity_filter(source, options);
-      const RegistrationResult coarse =
-          detail::align_faster_gicp(source, target, target_covs, kept, options, /*refine=*/false);
+      source_covs.require_all(options.num_threads);
+      const auto kept = detail::planarity_filter(source_covs, source.size(), options);
+      const RegistrationResult coarse = detail::align_faster_gicp(
+          source, target, source_covs, target_covs, kept, options, /*refine=*/false);
       RegistrationOptions fine_options = options;
       fine_options.T_target_source_guess = coarse.T_target_source;
       PointCloud filtered;
@@ -178,13 +178,11 @@ std::string to_string(Method method) {
 RegistrationResult align(const PointCloud& source, const PointCloud& target, Method method,
                          const RegistrationOptions& options) {
   validate(options);
-  // GICP computes covariances for the matched points only; the filters of faster_gicp and fn
-  // read every source roughness, and plane_icp every target normal.
-  const bool filtered = method == Method::kFasterGicp || method == Method::kFn;
-  const bool source_covs = filtered || method == Method::kPlaneIcp;
-  const bool target_covs = method == Method::kPlaneIcp;
-  const auto [prepared_source, prepared_target] =
-      prepare(source, target, options, source_covs, target_covs);
+  // The GICP family computes covariances on demand, with every thread (faster_gicp and fn all
+  // of the source's, for the filter, the target's for the matched points); plane_icp reads
+  // every target normal.
+  const bool plane = method == Method::kPlaneIcp;
+  const auto [prepared_source, prepared_target] = prepare(source, target, options, plane, plane);
   return run(prepared_source, prepared_target, method, options);
 }
 

@@ -1,5 +1,6 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <numeric>
 
 #include "legofn/registration/covariance.hpp"
 #include "legofn/registration/optimizer.hpp"
@@ -68,6 +69,12 @@ void LazyCovariances::require(const std::vector<std::size_t>& indices, int num_t
     own_[missing[m]] = estimate_covariance(cloud_, tree_, missing[m], num_neighbors_);
   });
   num_computed_ += missing.size();
+}
+
+void LazyCovariances::require_all(int num_threads) {
+  std::vector<std::size_t> all(cloud_.size());
+  std::iota(all.begin(), all.end(), std::size_t{0});
+  require(all, num_threads);
 }
 
 }  // namespace legofn::registration

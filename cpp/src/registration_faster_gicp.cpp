@@ -55,17 +55,16 @@ void apply_floor(std::vector<char>& keep, const std::vector<std::size_t>& candid
 
 }  // namespace
 
-std::vector<std::size_t> planarity_filter(const PreparedCloud& source,
+std::vector<std::size_t> planarity_filter(const LazyCovariances& covs, std::size_t size,
                                           const RegistrationOptions& options) {
-  const auto& covs = source.covariances();
-  std::vector<char> keep(covs.size(), 0);
-  for (std::size_t i = 0; i < covs.size(); ++i)
+  std::vector<char> keep(size, 0);
+  for (std::size_t i = 0; i < size; ++i)
     keep[i] = uniform01(options.seed, 0, i) <=
               gaussian_ratio(covs[i].roughness, options.faster_gicp.sigma);
-  std::vector<std::size_t> all(covs.size());
+  std::vector<std::size_t> all(size);
   std::iota(all.begin(), all.end(), 0);
   const auto floor = static_cast<std::size_t>(
-      std::ceil(options.faster_gicp.min_kept_fraction * static_cast<double>(covs.size())));
+      std::ceil(options.faster_gicp.min_kept_fraction * static_cast<double>(size)));
   apply_floor(keep, all, floor, [&](std::size_t a, std::size_t b) {
     return covs[a].roughness < covs[b].roughness ||
            (covs[a].roughness == covs[b].roughness && a < b);
@@ -81,6 +80,7 @@ namespace {
 struct FasterGicpProblem {
   const PreparedCloud& source;
   const PreparedCloud& target;
+  const LazyCovariances& source_covs;
   LazyCovariances& target_covs;
   const RegistrationOptions& options;
   const std::vector<std::size_t>& points;  // source indices kept by filter 1
@@ -109,7 +109,7 @@ struct FasterGicpProblem {
       if (!use[k]) return;
       const std::size_t i = points[k];
       const Mat3 C =
-          target_covs[match[k]].covariance + R * source.covariances()[i].covariance * R.transpose();
+          target_covs[match[k]].covariance + R * source_covs[i].covariance * R.transpose();
       metric[k] = C.inverse();
       const Vec3 r = target.points()[match[k]] - T * source.points()[i];
       residual[k] = r.dot(metric[k] * r);  // eq. 5
@@ -149,10 +149,12 @@ struct FasterGicpProblem {
 }  // namespace
 
 RegistrationResult align_faster_gicp(const PreparedCloud& source, const PreparedCloud& target,
+                                     const LazyCovariances& source_covs,
                                      LazyCovariances& target_covs,
                                      const std::vector<std::size_t>& kept,
                                      const RegistrationOptions& options, bool refine) {
-  FasterGicpProblem problem{source, target, target_covs, options, kept, {}, {}, {}, {}};
+  FasterGicpProblem problem{source, target, source_covs, target_covs, options,
+                            kept,   {},     {},          {},          {}};
   return gauss_newton(problem, problem.points.size(), options, /*filter=*/true, refine);
 }
 

@@ -110,6 +110,9 @@ TEST(LazyCovariances, EqualEagerOnesAndComputeEachOnce) {
     EXPECT_EQ(lazy[i].normal, eager[i].normal);
     EXPECT_EQ(lazy[i].roughness, eager[i].roughness);
   }
+  lazy.require_all(1);
+  EXPECT_EQ(lazy.num_computed(), cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) EXPECT_EQ(lazy[i].covariance, eager[i].covariance);
   reg::LazyCovariances from_eager(cloud, tree, 20, &eager);
   from_eager.require(wanted, 1);
   EXPECT_EQ(from_eager.num_computed(), 0u);

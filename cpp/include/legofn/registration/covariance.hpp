@@ -41,6 +41,9 @@ class LazyCovariances {
   /// skipped (the "no match" marker).
   void require(const std::vector<std::size_t>& indices, int num_threads);
 
+  /// Every entry (the filters of faster_gicp read every roughness).
+  void require_all(int num_threads);
+
   /// Valid after require() covered i.
   const PointCovariance& operator[](std::size_t i) const { return (*values_)[i]; }
 

@@ -20,15 +20,16 @@ RegistrationResult align_gicp(const PreparedCloud& source, const PreparedCloud& 
                               LazyCovariances& source_covs, LazyCovariances& target_covs,
                               const RegistrationOptions& options);
 /// Faster_GICP's first filter (eq. 1-4): indices of the source points kept for matching.
-std::vector<std::size_t> planarity_filter(const PreparedCloud& source,
+/// source_covs must hold every point's covariance (LazyCovariances::require_all).
+std::vector<std::size_t> planarity_filter(const LazyCovariances& source_covs, std::size_t size,
                                           const RegistrationOptions& options);
 
 /// GICP on the source points kept by planarity_filter, with the residual filter (eq. 5).
 /// refine: once the filtered iterations converge, iterate on every association of the kept
 /// points (standalone faster_gicp); fn skips it because NDT refines the result.
-/// The source needs its covariances (the filter reads every roughness); the target's come from
-/// target_covs, for the matched points only.
+/// source_covs must cover the kept points; the target's are computed for the matched points.
 RegistrationResult align_faster_gicp(const PreparedCloud& source, const PreparedCloud& target,
+                                     const LazyCovariances& source_covs,
                                      LazyCovariances& target_covs,
                                      const std::vector<std::size_t>& kept,
                                      const RegistrationOptions& options, bool refine);
