@@ -48,9 +48,15 @@ Accumulator reduce_deterministic(std::size_t n, int num_threads, PerItem&& per_i
 }
 
 /// Runs per_item(i) for i in [0, n) in parallel; for work that writes only to slot i.
+/// Fewer than two chunks' worth runs on the calling thread: a parallel region costs more than
+/// it saves there (and GICP's on-demand covariances often have nothing left to compute).
 template <class PerItem>
 void parallel_for(std::size_t n, int num_threads, PerItem&& per_item) {
-#pragma omp parallel for num_threads(std::max(1, num_threads)) schedule(dynamic, 256)
+  if (n < 2 * kChunkSize) {
+    for (std::size_t i = 0; i < n; ++i) per_item(i);
+    return;
+  }
+#pragma omp parallel for num_threads(std::max(1, num_threads)) schedule(dynamic, kChunkSize)
   for (std::ptrdiff_t i = 0; i < static_cast<std::ptrdiff_t>(n); ++i)
     per_item(static_cast<std::size_t>(i));
 }
