@@ -210,6 +210,8 @@ def pcl_runner(exe: Path, kind: str, workdir: Path) -> Callable[..., tuple[np.nd
 def measure(threads: int, repeats: int, only: str | None) -> list[dict]:
     """Runs in a child process with OMP_NUM_THREADS = threads; returns one row per run."""
     pairs = {**kitti_pairs(), **av2_pair(), **sim_pairs()}
+    # Each pair's start perturbation is seeded by its place in the full list, --pairs or not.
+    seeds = {name: index for index, name in enumerate(pairs)}
     if only:
         pairs = {name: pair for name, pair in pairs.items() if only in name}
     runners: dict[str, Callable] = {
@@ -222,8 +224,8 @@ def measure(threads: int, repeats: int, only: str | None) -> list[dict]:
     if exe.exists() and threads == 1:  # PCL's NDT and GICP are single-threaded
         runners |= {f"pcl {k.upper()}": pcl_runner(exe, k, tmp) for k in ("ndt", "gicp")}
     rows = []
-    for index, (pair, (src, tgt, T_true)) in enumerate(pairs.items()):
-        init = perturbed(T_true, seed=index)
+    for pair, (src, tgt, T_true) in pairs.items():
+        init = perturbed(T_true, seed=seeds[pair])
         for name, runner in runners.items():
             times, T = [], np.eye(4)
             for _ in range(1 if name.startswith("pcl") else repeats):  # PCL takes seconds
