@@ -55,17 +55,16 @@ void apply_floor(std::vector<char>& keep, const std::vector<std::size_t>& candid
 
 }  // namespace
 
-std::vector<std::size_t> planarity_filter(const PreparedCloud& source,
+std::vector<std::size_t> planarity_filter(const LazyCovariances& covs, std::size_t size,
                                           const RegistrationOptions& options) {
-  const auto& covs = source.covariances();
-  std::vector<char> keep(covs.size(), 0);
-  for (std::size_t i = 0; i < covs.size(); ++i)
+  std::vector<char> keep(size, 0);
+  for (std::size_t i = 0; i < size; ++i)
     keep[i] = uniform01(options.seed, 0, i) <=
               gaussian_ratio(covs[i].roughness, options.faster_gicp.sigma);
-  std::vector<std::size_t> all(covs.size());
+  std::vector<std::size_t> all(size);
   std::iota(all.begin(), all.end(), 0);
   const auto floor = static_cast<std::size_t>(
-      std::ceil(options.faster_gicp.min_kept_fraction * static_cast<double>(covs.size())));
+      std::ceil(options.faster_gicp.min_kept_fraction * static_cast<double>(size)));
   apply_floor(keep, all, floor, [&](std::size_t a, std::size_t b) {
     return covs[a].roughness < covs[b].roughness ||
            (covs[a].roughness == covs[b].roughness && a < b);
@@ -81,6 +80,8 @@ namespace {
 struct FasterGicpProblem {
   const PreparedCloud& source;
   const PreparedCloud& target;
+  const LazyCovariances& source_covs;
+  LazyCovariances& target_covs;
   const RegistrationOptions& options;
   const std::vector<std::size_t>& points;  // source indices kept by filter 1
   // Per kept point, refreshed by associate(): target match, residual metric, filter 2 decision.
@@ -91,7 +92,7 @@ struct FasterGicpProblem {
 
   void associate(const Pose& T, int /*iteration*/, bool all) {
     const std::size_t n = points.size();
-    match.resize(n);
+    if (match.size() != n) match.assign(n, target.size());
     metric.resize(n);
     residual.resize(n);
     use.assign(n, 0);
@@ -99,16 +100,19 @@ struct FasterGicpProblem {
         options.max_correspondence_distance_m * options.max_correspondence_distance_m;
     const Mat3& R = T.linear();
     parallel_for(n, options.num_threads, [&](std::size_t k) {
+      nearest_warm_started(target.tree(), target.points(), T * source.points()[points[k]], max_sq,
+                           match[k]);
+      use[k] = match[k] < target.size();
+    });
+    target_covs.require(match, options.num_threads);
+    parallel_for(n, options.num_threads, [&](std::size_t k) {
+      if (!use[k]) return;
       const std::size_t i = points[k];
-      const Vec3 Ta = T * source.points()[i];
-      double sq = 0.0;
-      if (!target.tree().nearest(Ta, match[k], sq) || sq > max_sq) return;
-      const Mat3 C = target.covariances()[match[k]].covariance +
-                     R * source.covariances()[i].covariance * R.transpose();
+      const Mat3 C =
+          target_covs[match[k]].covariance + R * source_covs[i].covariance * R.transpose();
       metric[k] = C.inverse();
-      const Vec3 r = target.points()[match[k]] - Ta;
+      const Vec3 r = target.points()[match[k]] - T * source.points()[i];
       residual[k] = r.dot(metric[k] * r);  // eq. 5
-      use[k] = 1;
     });
     if (all) return;
     std::vector<std::size_t> associated;
@@ -145,9 +149,12 @@ struct FasterGicpProblem {
 }  // namespace
 
 RegistrationResult align_faster_gicp(const PreparedCloud& source, const PreparedCloud& target,
+                                     const LazyCovariances& source_covs,
+                                     LazyCovariances& target_covs,
                                      const std::vector<std::size_t>& kept,
                                      const RegistrationOptions& options, bool refine) {
-  FasterGicpProblem problem{source, target, options, kept, {}, {}, {}, {}};
+  FasterGicpProblem problem{source, target, source_covs, target_covs, options,
+                            kept,   {},     {},          {},          {}};
   return gauss_newton(problem, problem.points.size(), options, /*filter=*/true, refine);
 }
 
