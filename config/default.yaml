@@ -38,14 +38,15 @@ frontend:
 
 # Stage 7 (dynamic_removal.hpp, paper step 2): a keyframe cluster is dynamic when few of its
 # points have support in the loop clouds of the latest submap_keyframes keyframes and many lie
-# where the previous keyframe saw through; it is removed (with the edge/planar features within
+# where one of the free_space_keyframes latest keyframes' full scans saw through; it is removed (with the edge/planar features within
 # feature_radius_m) from what enters the map and loop registration.
 dynamic_removal:
   enabled: true
   feature_radius_m: 0.3
+  free_space_keyframes: 3
   max_support_ratio: 0.3
   min_cluster_points: 10
-  min_free_ratio: 0.3
+  min_free_ratio: 0.5
   see_through_margin_m: 0.6
   submap_keyframes: 10
   support_radius_m: 0.3

@@ -47,6 +47,9 @@ def test_run_writes_the_whole_run_folder(sim_folder, tmp_path, capsys):
     )
     timing = (out / "timing.csv").read_text().splitlines()
     assert len(timing) == 61 and timing[0].startswith("scan,") and "total_ms" in timing[0]
+    header = timing[0].split(",")
+    assert "loop_registration_ms" in header and header[-1] == "loop_candidates"
+    assert all(int(row.split(",")[-1]) >= 0 for row in timing[1:])
     cloud = read_pcd(out / "map.pcd")
     assert len(cloud["x"]) > 1000
     # The map is in the poses' frame: its points lie around the driven path.

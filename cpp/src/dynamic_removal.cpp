@@ -9,7 +9,8 @@
 namespace legofn {
 
 RangeLookup::RangeLookup(const SensorModel& sensor, const PointCloud& points_lidar)
-    : sensor_(sensor),
+    : angles_rad_(sensor.vertical_angles_rad),
+      columns_(sensor.columns),
       range_(static_cast<std::size_t>(sensor.rows()) * static_cast<std::size_t>(sensor.columns),
              -1.0f) {
   if (sensor.rows() < 2 || sensor.columns < 1) {
@@ -18,8 +19,10 @@ RangeLookup::RangeLookup(const SensorModel& sensor, const PointCloud& points_lid
   for (const Vec3& p : points_lidar) {
     int row, col;
     if (!pixel(p, row, col)) continue;
-    float& r = range_[static_cast<std::size_t>(row) * sensor_.columns + col];
-    const float d = static_cast<float>(p.norm());
+    float& r = range_[static_cast<std::size_t>(row) * columns_ + col];
+    const double d_m = p.norm();
+    if (d_m < sensor.min_range_m || d_m > sensor.max_range_m) continue;
+    const float d = static_cast<float>(d_m);
     // Keep the nearest return: a pixel is only "seen through" if even its nearest hit is behind.
     if (r < 0.0f || d < r) r = d;
   }
@@ -28,7 +31,7 @@ RangeLookup::RangeLookup(const SensorModel& sensor, const PointCloud& points_lid
 bool RangeLookup::pixel(const Vec3& p, int& row, int& col) const {
   const double d = p.norm();
   if (!(d > 1e-3) || !std::isfinite(d)) return false;
-  const auto& angles = sensor_.vertical_angles_rad;
+  const auto& angles = angles_rad_;
   const double elevation = std::asin(std::clamp(p.z() / d, -1.0, 1.0));
   auto it = std::lower_bound(angles.begin(), angles.end(), elevation);
   int r = static_cast<int>(it - angles.begin());
@@ -40,7 +43,7 @@ bool RangeLookup::pixel(const Vec3& p, int& row, int& col) const {
   const double half_gap = 0.5 * (angles.back() - angles.front()) / (angles.size() - 1);
   if (std::abs(elevation - angles[r]) > 1.5 * half_gap) return false;
   const double azimuth = std::atan2(p.y(), p.x()) + M_PI;
-  col = std::min(static_cast<int>(azimuth / (2.0 * M_PI) * sensor_.columns), sensor_.columns - 1);
+  col = std::min(static_cast<int>(azimuth / (2.0 * M_PI) * columns_), columns_ - 1);
   row = r;
   return true;
 }
@@ -48,33 +51,29 @@ bool RangeLookup::pixel(const Vec3& p, int& row, int& col) const {
 double RangeLookup::range_along(const Vec3& p) const {
   int row, col;
   if (!pixel(p, row, col)) return -1.0;
-  return range_[static_cast<std::size_t>(row) * sensor_.columns + col];
+  return range_[static_cast<std::size_t>(row) * columns_ + col];
 }
 
 DynamicObjectFilter::DynamicObjectFilter(const SensorModel& sensor,
                                          const DynamicRemovalConfig& config)
     : sensor_(sensor), config_(config) {}
 
-std::vector<bool> DynamicObjectFilter::find_dynamic(const PointCloud& points_lidar,
-                                                    const std::vector<int>& labels,
-                                                    const Pose& T_world_lidar,
-                                                    const KdTree* submap_world_tree,
-                                                    const PointCloud& previous_lidar,
-                                                    const Pose& T_world_previous) const {
+std::vector<bool> DynamicObjectFilter::find_dynamic(
+    const PointCloud& points_lidar, const std::vector<int>& labels, const Pose& T_world_lidar,
+    const KdTree* submap_world_tree, const std::vector<PreviousView>& previous) const {
   if (labels.size() != points_lidar.size()) {
     throw InvalidInput("dynamic removal: one label per point is needed");
   }
   std::vector<bool> dynamic(points_lidar.size(), false);
-  if (!config_.enabled || previous_lidar.empty()) return dynamic;
+  if (!config_.enabled || previous.empty()) return dynamic;
 
-  const RangeLookup previous(sensor_, previous_lidar);
-  const Pose T_previous_lidar = T_world_previous.inverse() * T_world_lidar;
+  std::vector<Pose> T_previous_lidar;
+  for (const PreviousView& view : previous)
+    T_previous_lidar.push_back(view.T_world_lidar.inverse() * T_world_lidar);
   struct Votes {
     int points = 0, supported = 0, seen_through = 0;
   };
   std::unordered_map<int, Votes> votes;
-  std::vector<std::size_t> idx;
-  std::vector<double> sq;
   for (std::size_t i = 0; i < points_lidar.size(); ++i) {
     if (labels[i] <= 0) continue;
     Votes& v = votes[labels[i]];
@@ -88,9 +87,14 @@ std::vector<bool> DynamicObjectFilter::find_dynamic(const PointCloud& points_lid
         ++v.supported;
       }
     }
-    const Vec3 pp = T_previous_lidar * points_lidar[i];
-    const double seen = previous.range_along(pp);
-    if (seen > 0.0 && seen > pp.norm() + config_.see_through_margin_m) ++v.seen_through;
+    for (std::size_t k = 0; k < previous.size(); ++k) {
+      const Vec3 pp = T_previous_lidar[k] * points_lidar[i];
+      const double seen = previous[k].ranges.range_along(pp);
+      if (seen > 0.0 && seen > pp.norm() + config_.see_through_margin_m) {
+        ++v.seen_through;
+        break;
+      }
+    }
   }
   for (std::size_t i = 0; i < points_lidar.size(); ++i) {
     if (labels[i] <= 0) continue;

@@ -2,6 +2,7 @@
 
 #include <chrono>
 
+#include "legofn/deskew.hpp"
 #include "legofn/error.hpp"
 #include "legofn/registration/align.hpp"
 #include "legofn/voxel_grid.hpp"
@@ -41,20 +42,23 @@ Pipeline::Pipeline(const SensorModel& sensor, const PipelineConfig& config)
   if (config_.loop.method != "none" && config_.mapping.keyframes.loop_voxel_m <= 0.0)
     throw InvalidInput("pipeline: loop closure needs mapping.keyframes.loop_voxel_m > 0");
   const DynamicRemovalConfig& dr = config_.dynamic_removal;
-  if (dr.enabled && (config_.mapping.keyframes.loop_voxel_m <= 0.0 || dr.submap_keyframes < 1))
+  if (dr.enabled && (config_.mapping.keyframes.loop_voxel_m <= 0.0 || dr.submap_keyframes < 1 ||
+                     dr.free_space_keyframes < 1))
     throw InvalidInput(
-        "pipeline: dynamic removal needs mapping.keyframes.loop_voxel_m > 0 and "
-        "dynamic_removal.submap_keyframes >= 1");
+        "pipeline: dynamic removal needs mapping.keyframes.loop_voxel_m > 0, "
+        "dynamic_removal.submap_keyframes >= 1 and dynamic_removal.free_space_keyframes >= 1");
 }
 
-ScanFeatures Pipeline::filter_dynamic_objects(const ScanFeatures& features, int scan_index,
+ScanFeatures Pipeline::filter_dynamic_objects(const ScanFeatures& features,
+                                              const PointCloud& scan_lidar, int scan_index,
                                               const Pose& T_world_lidar, FrameResult& result) {
   const DynamicRemovalConfig& dr = config_.dynamic_removal;
   if (!dr.enabled) return features;
-  PointCloud previous_points = std::move(previous_keyframe_points_);
-  previous_keyframe_points_ = features.ground;
-  previous_keyframe_points_.insert(previous_keyframe_points_.end(), features.segmented.begin(),
-                                   features.segmented.end());
+  // The views of earlier keyframes are judged with the poses they had when they were taken.
+  const std::vector<PreviousView> previous(previous_views_.begin(), previous_views_.end());
+  previous_views_.push_back({RangeLookup(frontend_.sensor(), scan_lidar), T_world_lidar});
+  while (static_cast<int>(previous_views_.size()) > dr.free_space_keyframes)
+    previous_views_.pop_front();
   if (keyframes_.empty()) return features;  // nothing seen before: no evidence of motion
 
   // Support: the static map around us, i.e. the (already filtered) loop clouds of the latest
@@ -63,9 +67,8 @@ ScanFeatures Pipeline::filter_dynamic_objects(const ScanFeatures& features, int 
   const PointCloud submap_world = merge_keyframes(keyframes_, last - dr.submap_keyframes + 1, last,
                                                   KeyframeCloud::kLoop, Pose::Identity(), 0.0);
   const KdTree submap_tree(submap_world);
-  const std::vector<bool> dynamic =
-      dynamic_filter_.find_dynamic(features.segmented, features.segmented_label, T_world_lidar,
-                                   &submap_tree, previous_points, keyframes_.back().T_world_lidar);
+  const std::vector<bool> dynamic = dynamic_filter_.find_dynamic(
+      features.segmented, features.segmented_label, T_world_lidar, &submap_tree, previous);
   RemovedPoints removed;
   removed.scan_index = scan_index;
   ScanFeatures kept =
@@ -132,7 +135,15 @@ FrameResult Pipeline::process(const Scan& scan) {
   // 7-10. Keyframe: dynamic-object removal, map update, loop closure, pose graph.
   if (keyframe) {
     result.is_keyframe = true;
-    result.loop_closed = add_keyframe(features, scan_index, scan.timestamp, T_world_lidar, result);
+    // The whole sweep, de-skewed like the features, for the free-space test of later keyframes.
+    PointCloud scan_lidar;
+    if (config_.dynamic_removal.enabled)
+      scan_lidar =
+          config_.frontend.deskew && scan.time.size() == scan.points.size()
+              ? deskew(scan.points, scan.time, odom.T_prev_curr, frontend_.sensor().scan_period_s)
+              : scan.points;
+    result.loop_closed =
+        add_keyframe(features, scan_lidar, scan_index, scan.timestamp, T_world_lidar, result);
     T_world_lidar = keyframes_.back().T_world_lidar;  // corrected if a loop was closed
   }
 
@@ -146,10 +157,12 @@ FrameResult Pipeline::process(const Scan& scan) {
   return result;
 }
 
-bool Pipeline::add_keyframe(const ScanFeatures& features, int scan_index, double timestamp_s,
-                            const Pose& T_world_lidar, FrameResult& result) {
+bool Pipeline::add_keyframe(const ScanFeatures& features, const PointCloud& scan_lidar,
+                            int scan_index, double timestamp_s, const Pose& T_world_lidar,
+                            FrameResult& result) {
   auto lap = Clock::now();
-  const ScanFeatures kept = filter_dynamic_objects(features, scan_index, T_world_lidar, result);
+  const ScanFeatures kept =
+      filter_dynamic_objects(features, scan_lidar, scan_index, T_world_lidar, result);
   keyframes_.push_back(
       make_keyframe(kept, scan_index, timestamp_s, T_world_lidar, config_.mapping.keyframes));
   const int node = graph_.add_node(T_world_lidar);
@@ -162,6 +175,8 @@ bool Pipeline::add_keyframe(const ScanFeatures& features, int scan_index, double
     bool accepted = false;
     for (const LoopAttempt& attempt : loop_closer_->try_close(keyframes_, node)) {
       loop_events_.push_back(attempt.event);
+      ++result.loop_candidates;
+      result.times.loop_registration_ms += attempt.event.time_ms;
       if (attempt.constraint) {
         const LoopConstraint& c = *attempt.constraint;
         graph_.add_loop_edge(c.match_keyframe, c.query_keyframe, c.T_match_query, c.information);

@@ -78,8 +78,8 @@ TEST(DynamicRemoval, MovingPersonRemovedStaticAndNewObjectsKept) {
 
   const legofn::KdTree submap(prev);  // world = both LiDAR frames here
   legofn::DynamicObjectFilter filter(sensor16(), {});
-  const auto dyn =
-      filter.find_dynamic(cur, cur_labels, Pose::Identity(), &submap, prev, Pose::Identity());
+  const auto dyn = filter.find_dynamic(cur, cur_labels, Pose::Identity(), &submap,
+                                       {{legofn::RangeLookup(sensor16(), prev), Pose::Identity()}});
   int removed[5] = {0, 0, 0, 0, 0}, total[5] = {0, 0, 0, 0, 0};
   for (std::size_t i = 0; i < cur.size(); ++i) {
     ++total[cur_labels[i]];
@@ -102,15 +102,16 @@ TEST(DynamicRemoval, DisabledOrNoPreviousRemovesNothing) {
   const PointCloud prev = cur;
   for (const auto& cfg : {off, legofn::DynamicRemovalConfig{}}) {
     legofn::DynamicObjectFilter f(sensor16(), cfg);
-    const auto d = f.find_dynamic(cur, labels, Pose::Identity(), nullptr,
-                                  cfg.enabled ? PointCloud{} : prev, Pose::Identity());
+    std::vector<legofn::PreviousView> views;
+    if (!cfg.enabled) views.push_back({legofn::RangeLookup(sensor16(), prev), Pose::Identity()});
+    const auto d = f.find_dynamic(cur, labels, Pose::Identity(), nullptr, views);
     for (bool b : d) EXPECT_FALSE(b);
   }
 }
 
 TEST(DynamicRemoval, LabelCountMismatchThrows) {
   legofn::DynamicObjectFilter f(sensor16(), {});
-  EXPECT_THROW(f.find_dynamic({Vec3(1, 0, 0)}, {}, Pose::Identity(), nullptr, {}, Pose::Identity()),
+  EXPECT_THROW(f.find_dynamic({Vec3(1, 0, 0)}, {}, Pose::Identity(), nullptr, {}),
                legofn::InvalidInput);
 }
 

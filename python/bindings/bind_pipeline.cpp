@@ -22,6 +22,7 @@ py::dict frame_to_dict(const FrameResult& r) {
   times["odometry"] = r.times.odometry_ms;
   times["mapping"] = r.times.mapping_ms;
   times["loop"] = r.times.loop_ms;
+  times["loop_registration"] = r.times.loop_registration_ms;
   times["pose_graph"] = r.times.pose_graph_ms;
   times["total"] = r.times.total_ms;
   py::dict d;
@@ -32,6 +33,7 @@ py::dict frame_to_dict(const FrameResult& r) {
   d["loop_closed"] = r.loop_closed;
   d["num_points"] = r.num_points;
   d["dynamic_points"] = r.dynamic_points;
+  d["loop_candidates"] = r.loop_candidates;
   d["times_ms"] = times;
   return d;
 }
@@ -175,6 +177,7 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(D, max_support_ratio)
       .LEGOFN_FIELD(D, see_through_margin_m)
       .LEGOFN_FIELD(D, min_free_ratio)
+      .LEGOFN_FIELD(D, free_space_keyframes)
       .LEGOFN_FIELD(D, min_cluster_points)
       .LEGOFN_FIELD(D, submap_keyframes)
       .LEGOFN_FIELD(D, feature_radius_m);

@@ -57,19 +57,22 @@ def _progress(total: int, enabled: bool):
 
 
 class _TimingWriter:
-    """timing.csv: one row per scan, stage times in ms, flushed per row."""
+    """timing.csv: one row per scan, stage times in ms (loop_registration_ms: all loop
+    candidates' target sub-maps and registrations) and loop_candidates (how many were
+    registered), flushed per row."""
 
     def __init__(self, path: Path):
         self._file = open(path, "w", newline="")  # noqa: SIM115 - closed in close()
         self._writer: csv.writer | None = None
         self._stages: list[str] = []
 
-    def write(self, scan: int, stages: dict[str, float]) -> None:
+    def write(self, scan: int, stages: dict[str, float], loop_candidates: int = 0) -> None:
         if self._writer is None:
             self._stages = list(stages)
             self._writer = csv.writer(self._file)
-            self._writer.writerow(["scan", *[f"{s}_ms" for s in self._stages]])
-        self._writer.writerow([scan, *[f"{stages.get(s, 0.0):.3f}" for s in self._stages]])
+            self._writer.writerow(["scan", *[f"{s}_ms" for s in self._stages], "loop_candidates"])
+        times = [f"{stages.get(s, 0.0):.3f}" for s in self._stages]
+        self._writer.writerow([scan, *times, int(loop_candidates)])
         self._file.flush()
 
     def close(self) -> None:
@@ -147,7 +150,7 @@ def run_sequence(dataset, pipeline, options: RunOptions, resolved_config: dict) 
                     file=sys.stderr,
                 )
             traj.write(frame.timestamp, T)
-            timing.write(i, info.get("times_ms", {}))
+            timing.write(i, info.get("times_ms", {}), info.get("loop_candidates", 0))
             bar.update(1)
     except KeyboardInterrupt:
         state.interrupted = True

@@ -13,16 +13,21 @@ namespace legofn {
 /// and the loop registration. A cluster is dynamic when both hold:
 ///  - support: few of its points have a sub-map point within support_radius_m (KD-tree radius
 ///    search, as the paper describes), i.e. nothing static was seen there before;
-///  - free space: many of its points lie where the previous keyframe's beams passed through
-///    (the earlier scan measured a longer range along the same ray), i.e. the space was empty.
-/// Requiring both keeps newly seen static objects (no support, but never seen through).
+///  - free space: many of its points lie where an earlier keyframe's beams passed through
+///    (that scan measured a longer range along the same ray), i.e. the space was empty then.
+/// Requiring both keeps newly seen static objects (no support, but never seen through). In an
+/// orchard the tree rows occlude most of a neighbouring aisle from any one viewpoint, so the
+/// free-space test looks through the range images of several earlier keyframes (a gap between
+/// trees seen from one of them is enough); one view alone found a third as many moving points.
 struct DynamicRemovalConfig {
   bool enabled = true;
   double support_radius_m = 0.3;
   double max_support_ratio = 0.3;     ///< dynamic only if at most this share has support
   double see_through_margin_m = 0.6;  ///< previous range must exceed ours by this much
-  double min_free_ratio = 0.3;        ///< dynamic only if at least this share was seen through
-  int min_cluster_points = 10;        ///< smaller clusters are left to the segmentation
+  double min_free_ratio = 0.5;        ///< dynamic only if at least this share was seen through
+  /// Free space: the full (de-skewed) scans of this many latest keyframes are looked through.
+  int free_space_keyframes = 3;
+  int min_cluster_points = 10;  ///< smaller clusters are left to the segmentation
   /// Pipeline use: the support sub-map is the loop clouds of this many latest keyframes.
   int submap_keyframes = 10;
   /// Edge/planar feature points this close to a removed point are removed with it.
@@ -32,14 +37,22 @@ struct DynamicRemovalConfig {
 /// Minimum range per pixel of a spherical range image, for the free-space test.
 class RangeLookup {
  public:
+  /// Returns outside [min_range_m, max_range_m] are ignored.
   RangeLookup(const SensorModel& sensor, const PointCloud& points_lidar);
   /// Measured range along the ray through p (LiDAR frame), or a negative value for no return.
   double range_along(const Vec3& p) const;
 
  private:
   bool pixel(const Vec3& p, int& row, int& col) const;
-  const SensorModel& sensor_;
+  std::vector<double> angles_rad_;
+  int columns_ = 0;
   std::vector<float> range_;  ///< rows x columns, -1 = no return
+};
+
+/// An earlier keyframe's scan, for the free-space test.
+struct PreviousView {
+  RangeLookup ranges;  ///< of the full scan in its own (de-skewed) LiDAR frame
+  Pose T_world_lidar;
 };
 
 class DynamicObjectFilter {
@@ -48,11 +61,11 @@ class DynamicObjectFilter {
 
   /// Per-point "dynamic" flags for a clustered keyframe cloud (labels: 0 ground, > 0 cluster id,
   /// ground is never dynamic). submap_world_tree indexes static map points in the world frame;
-  /// previous_lidar is the previous keyframe's cloud in its own LiDAR frame.
+  /// a point counts as seen through when any of the `previous` views saw through it.
   std::vector<bool> find_dynamic(const PointCloud& points_lidar, const std::vector<int>& labels,
                                  const Pose& T_world_lidar, const KdTree* submap_world_tree,
-                                 const PointCloud& previous_lidar,
-                                 const Pose& T_world_previous) const;
+                                 const std::vector<PreviousView>& previous) const;
+  const SensorModel& sensor() const { return sensor_; }
 
  private:
   SensorModel sensor_;

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <deque>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -35,6 +36,8 @@ struct StageTimes {
   double odometry_ms = 0.0;
   double mapping_ms = 0.0;  ///< scan-to-sub-map matching and keyframe bookkeeping
   double loop_ms = 0.0;     ///< candidate search and registration
+  double loop_registration_ms =
+      0.0;  ///< of that, target sub-maps and registrations (all candidates)
   double pose_graph_ms = 0.0;
   double total_ms = 0.0;
 };
@@ -47,6 +50,7 @@ struct FrameResult {
   bool loop_closed = false;     ///< a loop was accepted and the graph re-optimised
   int num_points = 0;           ///< input points
   int dynamic_points = 0;       ///< segmented points removed as dynamic (keyframes only)
+  int loop_candidates = 0;      ///< loop candidates registered for this scan
   StageTimes times;
 };
 
@@ -78,13 +82,15 @@ class Pipeline {
 
  private:
   /// Paper step 2: removes the keyframe's dynamic clusters (and the features on them) before
-  /// they enter the map and loop registration. Call before the keyframe is added.
-  ScanFeatures filter_dynamic_objects(const ScanFeatures& features, int scan_index,
-                                      const Pose& T_world_lidar, FrameResult& result);
+  /// they enter the map and loop registration. Call before the keyframe is added; scan_lidar is
+  /// the whole (de-skewed) scan, kept for the free-space test of later keyframes.
+  ScanFeatures filter_dynamic_objects(const ScanFeatures& features, const PointCloud& scan_lidar,
+                                      int scan_index, const Pose& T_world_lidar,
+                                      FrameResult& result);
   /// Adds the keyframe and its odometry factor; tries a loop and re-optimises on success.
   /// Returns true when the graph was re-optimised.
-  bool add_keyframe(const ScanFeatures& features, int scan_index, double timestamp_s,
-                    const Pose& T_world_lidar, FrameResult& result);
+  bool add_keyframe(const ScanFeatures& features, const PointCloud& scan_lidar, int scan_index,
+                    double timestamp_s, const Pose& T_world_lidar, FrameResult& result);
   void record_pose(const Pose& T_world_lidar);
   /// T_world_lidar of an already processed scan from the current keyframe estimates.
   Pose trajectory_pose(int scan_index) const;
@@ -98,9 +104,9 @@ class Pipeline {
   std::unique_ptr<SubMap> submap_;
   std::vector<LoopEvent> loop_events_;
   DynamicObjectFilter dynamic_filter_;
-  /// The previous keyframe's ground + segmented points, full resolution, for the free-space
-  /// test (the keyframe's own clouds are downsampled).
-  PointCloud previous_keyframe_points_;
+  /// Range images of the latest keyframes' full scans, oldest first, for the free-space test
+  /// (the keyframes' own clouds are downsampled and lack what the segmentation dropped).
+  std::deque<PreviousView> previous_views_;
   std::vector<RemovedPoints> removed_;
   std::size_t total_dynamic_points_ = 0;
 
