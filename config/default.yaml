@@ -55,7 +55,8 @@ dynamic_removal:
 # distance: the nearest keyframe within search_radius_m and older than time_gap_s (LeGO-LOAM:
 # 7 m, 30 s, +-25 keyframes, 0.3); descriptor: the Scan Context match older than time_gap_s
 # within descriptor_max_distance, for drift beyond the radius. Each is registered against the
-# keyframes around it and accepted under fitness_gate_m2, min_inlier_ratio, and when it moves
+# keyframes around it (older than time_gap_s) and accepted under fitness_gate_m2,
+# min_inlier_ratio, min_overlap_ratio (share within overlap_distance_m), and when it moves
 # the estimate by at most agreement_allowance_m + agreement_drift_ratio * distance travelled.
 loop:
   agreement_allowance_m: 1.0
@@ -67,7 +68,9 @@ loop:
   max_iterations: 64
   method: fn
   min_inlier_ratio: 0.3
+  min_overlap_ratio: 0.5
   min_interval_s: 1.0
+  overlap_distance_m: 0.3
   scan_context:
     lidar_height_m: 2.0
     max_radius_m: 60.0

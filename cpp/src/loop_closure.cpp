@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "legofn/error.hpp"
+#include "legofn/kdtree.hpp"
 #include "legofn/loop_detection.hpp"
 
 namespace legofn {
@@ -32,10 +33,23 @@ double travelled_m(const std::vector<Keyframe>& keyframes, int from, int to) {
   return sum;
 }
 
+/// Share of the source points, moved by T_target_source, within distance_m of the target.
+double overlap_ratio(const PointCloud& source, const PointCloud& target,
+                     const Pose& T_target_source, double distance_m) {
+  const KdTree tree(target);
+  std::size_t close = 0;
+  for (const Vec3& p : source) {
+    std::size_t nn;
+    double d2;
+    if (tree.nearest(T_target_source * p, nn, d2) && d2 <= distance_m * distance_m) ++close;
+  }
+  return static_cast<double>(close) / static_cast<double>(source.size());
+}
+
 }  // namespace
 
 std::string LoopCloser::rejection(const registration::RegistrationResult& r,
-                                  std::size_t source_size, double correction_m,
+                                  std::size_t source_size, double overlap, double correction_m,
                                   double allowed_m) const {
   const double inlier_ratio = static_cast<double>(r.num_inliers) / static_cast<double>(source_size);
   if (!r.converged) return "registration did not converge";
@@ -43,6 +57,8 @@ std::string LoopCloser::rejection(const registration::RegistrationResult& r,
     return format("fitness %.3f m^2 >= gate %.3f", r.fitness, config_.fitness_gate_m2);
   if (inlier_ratio < config_.min_inlier_ratio)
     return format("inlier ratio %.2f < %.2f", inlier_ratio, config_.min_inlier_ratio);
+  if (overlap < config_.min_overlap_ratio)
+    return format("overlap %.2f < %.2f", overlap, config_.min_overlap_ratio);
   if (correction_m > allowed_m)
     return format("disagrees with odometry: correction %.2f m > allowed %.2f m", correction_m,
                   allowed_m);
@@ -150,12 +166,19 @@ LoopAttempt LoopCloser::register_candidate(const std::vector<Keyframe>& keyframe
                               ? format("descriptor %.3f: ", candidate.descriptor_distance, 0.0)
                               : std::string("distance: ");
 
-  // Target: the keyframes around the match, in the match's LiDAR frame.
+  // Target: the keyframes around the match, in the match's LiDAR frame, but only those older
+  // than the time gap: a window reaching the query (few keyframes over the gap, e.g. after a
+  // stop) would hold the query's own cloud at its drifted pose, and the registration would
+  // confirm the drift.
+  int newest = candidate.match + config_.target_half_window;
+  while (newest > candidate.match &&
+         (newest >= static_cast<int>(keyframes.size()) ||
+          q.timestamp_s - keyframes[static_cast<size_t>(newest)].timestamp_s < config_.time_gap_s))
+    --newest;
   const Pose T_match_world = m.T_world_lidar.inverse();
   const PointCloud target =
-      merge_keyframes(keyframes, candidate.match - config_.target_half_window,
-                      candidate.match + config_.target_half_window, KeyframeCloud::kLoop,
-                      T_match_world, config_.target_voxel_m);
+      merge_keyframes(keyframes, candidate.match - config_.target_half_window, newest,
+                      KeyframeCloud::kLoop, T_match_world, config_.target_voxel_m);
   registration::RegistrationOptions options;
   options.T_target_source_guess = candidate.T_match_query_guess;
   options.max_correspondence_distance_m = config_.max_correspondence_distance_m;
@@ -169,6 +192,7 @@ LoopAttempt LoopCloser::register_candidate(const std::vector<Keyframe>& keyframe
       const registration::RegistrationResult r = register_(q.loop_cloud, target, options);
       ev.fitness = r.fitness;
       ev.inliers = r.num_inliers;
+      ev.T_match_query = r.T_target_source;
       // Agreement with odometry: how far the loop moves the query from its current estimate.
       const Pose T_match_query_now = T_match_world * q.T_world_lidar;
       const double correction_m =
@@ -176,10 +200,13 @@ LoopAttempt LoopCloser::register_candidate(const std::vector<Keyframe>& keyframe
       const double allowed_m =
           config_.agreement_allowance_m +
           config_.agreement_drift_ratio * travelled_m(keyframes, candidate.match, query);
-      ev.reason = rejection(r, q.loop_cloud.size(), correction_m, allowed_m);
+      const double overlap =
+          overlap_ratio(q.loop_cloud, target, r.T_target_source, config_.overlap_distance_m);
+      ev.reason = rejection(r, q.loop_cloud.size(), overlap, correction_m, allowed_m);
       ev.accepted = ev.reason.empty();
       if (ev.accepted) {
         ev.reason = format("fitness %.3f m^2 < gate %.3f", r.fitness, config_.fitness_gate_m2) +
+                    format(", overlap %.2f >= %.2f", overlap, config_.min_overlap_ratio) +
                     format(", correction %.2f m <= %.2f m", correction_m, allowed_m);
         attempt.constraint = constraint(r, query, candidate.match);
       }

@@ -154,6 +154,7 @@ TEST(LoopCloser, OdometryAgreementRejectsAWildlyWrongRegistration) {
     return r;
   };
   LoopConfig config;
+  config.min_overlap_ratio = 0.0;  // the liar's claim is judged by odometry agreement alone
   LoopCloser closer(config, liar);
   const auto attempts = closer.try_close(kfs, query);
   ASSERT_EQ(attempts.size(), 1u);

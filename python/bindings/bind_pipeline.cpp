@@ -46,6 +46,7 @@ py::dict loop_to_dict(const LoopEvent& e) {
   d["candidate"] = e.candidate;
   d["fitness"] = e.fitness;
   d["inliers"] = e.inliers;
+  d["T_match_query"] = Mat4(e.T_match_query.matrix());
   d["accepted"] = e.accepted;
   d["reason"] = e.reason;
   d["time_ms"] = e.time_ms;
@@ -164,6 +165,8 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(L, target_voxel_m)
       .LEGOFN_FIELD(L, fitness_gate_m2)
       .LEGOFN_FIELD(L, min_inlier_ratio)
+      .LEGOFN_FIELD(L, overlap_distance_m)
+      .LEGOFN_FIELD(L, min_overlap_ratio)
       .LEGOFN_FIELD(L, max_correspondence_distance_m)
       .LEGOFN_FIELD(L, max_iterations)
       .LEGOFN_FIELD(L, use_registration_information)

@@ -185,8 +185,8 @@ class Pipeline:
         return np.asarray(self._pipeline.map()).reshape(-1, 3)
 
     def loop_events(self) -> list[dict]:
-        """Every loop candidate registered: query, match, method, fitness, inliers, accepted,
-        reason, time_ms."""
+        """Every loop candidate registered: query, match, method, candidate, fitness, inliers,
+        T_match_query (4x4, the registered relative pose), accepted, reason, time_ms."""
         return list(self._pipeline.loop_events())
 
     def stats(self) -> dict:

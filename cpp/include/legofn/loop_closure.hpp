@@ -28,6 +28,12 @@ struct LoopConfig {
   double target_voxel_m = 0.4;    ///< downsampling of the merged target
   double fitness_gate_m2 = 0.3;   ///< accept when fitness (mean sq. inlier distance) is below
   double min_inlier_ratio = 0.3;  ///< and at least this fraction of the source has a match
+  /// and at least min_overlap_ratio of the registered source lies within overlap_distance_m of
+  /// the target. The fitness averages over correspondences up to 2 m, so in an orchard a fit
+  /// shifted by a tree spacing still scores under 0.3 m^2 (trunks and crowns land near other
+  /// trunks and crowns); the share of close points tells it from the true fit.
+  double overlap_distance_m = 0.3;
+  double min_overlap_ratio = 0.5;
   double max_correspondence_distance_m = 2.0;
   int max_iterations = 64;
   /// Loop factor information: the registration's Hessian when true (and positive definite),
@@ -50,6 +56,7 @@ struct LoopEvent {
   std::string candidate;  ///< "distance" or "descriptor": which search proposed it
   double fitness = 0.0;
   std::size_t inliers = 0;
+  Pose T_match_query = Pose::Identity();  ///< registered (identity when it did not run)
   bool accepted = false;
   std::string reason;  ///< why it was accepted or rejected
   double time_ms = 0.0;
@@ -95,7 +102,7 @@ class LoopCloser {
                                  const Candidate& candidate) const;
   /// Why a registration result fails the gates; empty when it passes.
   std::string rejection(const registration::RegistrationResult& r, std::size_t source_size,
-                        double correction_m, double allowed_m) const;
+                        double overlap_ratio, double correction_m, double allowed_m) const;
   LoopConstraint constraint(const registration::RegistrationResult& r, int query, int match) const;
 
   LoopConfig config_;
