@@ -3,12 +3,19 @@
 For each scene (scene1: one loop; scene3, scene2: several loops; farm: 1.4 km between the two
 visits of its loops) the same rs16 sequence is run with `legofn run --loop none|icp|fn` (and
 KISS-ICP when installed), and the table gives path length, time, CPU occupancy, ATE RMSE and
-STD (paper eq. 10-11), the loops accepted and how many of them are false (the two scans' true
-positions farther apart than --false-loop-m), and the RMSE reduction of fn against icp next to
-the paper's reductions against LeGO-LOAM.
+STD (paper eq. 10-11), the loops accepted and how many of them are false, and the RMSE
+reduction of fn against icp next to the paper's reductions against LeGO-LOAM.
 
-    .venv/bin/python benchmarks/loop_closure.py --scenes scene1,scene3,scene2
+A loop is false when its constraint is wrong: after optimisation its two scans' relative pose
+is off the ground truth's by more than --false-loop-m (a wrong constraint is what the pose graph
+enforces). Loops between overlapping places one tree row apart carry a true constraint and are
+not false; the simulator's revisits (within 3 m) are a subset of the true loops.
+
+    .venv/bin/python benchmarks/loop_closure.py --scenes scene1,scene2,scene3,farm
     .venv/bin/python benchmarks/loop_closure.py --scenes farm --markdown docs/results.md
+    .venv/bin/python benchmarks/loop_closure.py --scenes demo --stride 3 --methods none,fn
+
+--stride / --frames cut the sequences down (for checking the script, not for the table).
 
 Sequences are simulated once into --work and reused; each method runs in its own process.
 """
@@ -42,38 +49,62 @@ def _pipeline_bench():
     return module
 
 
-def simulate_scene(work: Path, scene: str, seed: int) -> Path:
+def simulate_scene(
+    work: Path, scene: str, seed: int, stride: int = 1, frames: int | None = None
+) -> Path:
     from legofn.sim import simulate, write_kitti
 
-    folder = work / f"{scene}-s{seed}"
+    cut = "" if stride == 1 and frames is None else f"-k{stride}-n{frames or 'all'}"
+    folder = work / f"{scene}-s{seed}{cut}"
     if not (folder / "poses.txt").exists():
         t0 = time.perf_counter()
-        seq = simulate(scene, sensor="rs16", seed=seed)
+        seq = simulate(scene, sensor="rs16", seed=seed, stride=stride, frames=frames)
         write_kitti(seq, folder)
         print(f"simulated {scene}: {len(seq.scans)} scans in {time.perf_counter() - t0:.0f} s")
     return folder
 
 
-def loop_counts(run_dir: Path, gt_positions: np.ndarray, false_loop_m: float) -> tuple[int, int]:
-    """(accepted, false accepted) from loops.csv against the true scan positions."""
+def _poses(path: Path) -> np.ndarray:
+    rows = np.loadtxt(path).reshape(-1, 3, 4)
+    out = np.tile(np.eye(4), (len(rows), 1, 1))
+    out[:, :3, :] = rows
+    return out
+
+
+def loop_counts(run_dir: Path, gt: np.ndarray, false_loop_m: float) -> tuple[int, int]:
+    """(accepted, false accepted) from loops.csv: a loop is false when its two scans' relative
+    pose in the run's (optimised) trajectory is off the ground truth's by over false_loop_m."""
     path = run_dir / "loops.csv"
     if not path.exists():
         return 0, 0
     with path.open() as f:
         accepted = [r for r in csv.DictReader(f) if r["accepted"] == "1"]
-    gaps = [
-        np.linalg.norm(gt_positions[int(r["query"])] - gt_positions[int(r["match"])])
-        for r in accepted
-    ]
-    return len(accepted), int(sum(g > false_loop_m for g in gaps))
+    est = _poses(run_dir / "poses_kitti.txt")
+    false = 0
+    for r in accepted:
+        q, m = int(r["query"]), int(r["match"])
+        rel_gt = np.linalg.inv(gt[m]) @ gt[q]
+        rel_est = np.linalg.inv(est[m]) @ est[q]
+        false += np.linalg.norm(rel_gt[:3, 3] - rel_est[:3, 3]) > false_loop_m
+    return len(accepted), int(false)
+
+
+def loop_times_ms(run_dir: Path) -> tuple[float, float] | None:
+    """(median, max) registration time per loop candidate, from loops.csv."""
+    path = run_dir / "loops.csv"
+    if not path.exists():
+        return None
+    with path.open() as f:
+        times = [float(r["time_ms"]) for r in csv.DictReader(f)]
+    return (float(np.median(times)), max(times)) if times else None
 
 
 def bench_scene(scene: str, data: Path, methods: list[str], work: Path, args) -> list[dict]:
     from legofn.eval import evaluate_run
 
     pb = _pipeline_bench()
-    gt = np.loadtxt(data / "poses.txt").reshape(-1, 3, 4)
-    positions = gt[:, :, 3]
+    gt = _poses(data / "poses.txt")
+    positions = gt[:, :3, 3]
     path_m = float(np.linalg.norm(np.diff(positions, axis=0), axis=1).sum())
     rows = []
     for method in methods:
@@ -83,7 +114,8 @@ def bench_scene(scene: str, data: Path, methods: list[str], work: Path, args) ->
         if m["ok"]:
             ate = evaluate_run(out, data / "poses.txt")
             row["ate_rmse_m"], row["ate_std_m"] = ate["rmse"], ate["std"]
-            row["loops"], row["false_loops"] = loop_counts(out, positions, args.false_loop_m)
+            row["loops"], row["false_loops"] = loop_counts(out, gt, args.false_loop_m)
+            row["loop_ms"] = loop_times_ms(out)
         rows.append(row)
         print(json.dumps(row), flush=True)
     return rows
@@ -96,12 +128,16 @@ def _reduction(group: dict[str, dict], better: str, base: str) -> str:
     return f"{100.0 * (1.0 - a['ate_rmse_m'] / b['ate_rmse_m']):+.0f} %".replace("+", "")
 
 
+def _ms(times: tuple[float, float] | None) -> str:
+    return "-" if not times else f"{times[0]:.0f}, {times[1]:.0f}"
+
+
 def table(rows: list[dict]) -> str:
     head = (
         "| scene | method | scans | path (m) | time (s) | CPU % | ATE RMSE (m) | STD (m) "
-        "| loops accepted (false) |"
+        "| loops accepted (false) | loop reg. ms/candidate (median, max) |"
     )
-    lines = [head, "|" + "---|" * 9]
+    lines = [head, "|" + "---|" * 10]
     for r in rows:
         if not r["ok"]:
             lines.append(f"| {r['scene']} | {r['method']} | failed: {' '.join(r['error'])} |")
@@ -109,7 +145,7 @@ def table(rows: list[dict]) -> str:
         lines.append(
             f"| {r['scene']} | {r['method']} | {r['scans']} | {r['path_m']:.0f} | "
             f"{r['wall_s']:.0f} | {r['cpu_percent']:.0f} | {r['ate_rmse_m']:.3f} | "
-            f"{r['ate_std_m']:.3f} | {r['loops']} ({r['false_loops']}) |"
+            f"{r['ate_std_m']:.3f} | {r['loops']} ({r['false_loops']}) | {_ms(r.get('loop_ms'))} |"
         )
     lines += ["", "| scene | RMSE reduction fn vs icp | fn vs none | paper (vs LeGO-LOAM) |"]
     lines.append("|---|---|---|---|")
@@ -124,10 +160,12 @@ def table(rows: list[dict]) -> str:
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--scenes", default="scene1,scene3,scene2")
+    p.add_argument("--scenes", default="scene1,scene2,scene3,farm")
     p.add_argument("--methods", default="none,icp,fn,kiss-icp")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--false-loop-m", type=float, default=5.0)
+    p.add_argument("--false-loop-m", type=float, default=0.5)
+    p.add_argument("--stride", type=int, default=1, help="every k-th sweep (short checks)")
+    p.add_argument("--frames", type=int, default=None, help="first n sweeps (short checks)")
     p.add_argument("--work", default=str(ROOT / "build" / "bench-loops"))
     p.add_argument("--markdown", help="append the table to this Markdown file")
     args = p.parse_args()
@@ -138,7 +176,8 @@ def main() -> int:
     work = Path(args.work)
     rows = []
     for scene in args.scenes.split(","):
-        rows += bench_scene(scene, simulate_scene(work, scene, args.seed), methods, work, args)
+        data = simulate_scene(work, scene, args.seed, args.stride, args.frames)
+        rows += bench_scene(scene, data, methods, work, args)
     text = table(rows)
     print(text)
     if args.markdown:

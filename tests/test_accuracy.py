@@ -34,7 +34,10 @@ ICP_BOUND_FRACTION_OF_PATH = 0.005
 # Loops are searched within 7 m (LeGO-LOAM's radius); a pair farther apart in the ground truth
 # can only have been joined by a wrong match.
 TRUE_LOOP_MAX_GAP_M = 7.0
-LOOP_PAIR_TOLERANCE_M = 0.5
+# A registered loop pose this far from the truth is a wrong constraint (the runs' ATE is
+# 0.1-0.25 m; a wrong match is off by a tree spacing, 2 m, or a row spacing, 4.5 m).
+LOOP_POSE_TOLERANCE_M = 0.5
+LOOP_POSE_TOLERANCE_RAD = 0.05
 
 
 @pytest.fixture(scope="module")
@@ -42,11 +45,13 @@ def sequence():
     return simulate("demo", sensor="rs16", seed=SEED, stride=STRIDE)
 
 
-def _run(seq, method: str) -> Pipeline:
+def _run(seq, method: str) -> tuple[Pipeline, list[dict]]:
     pipeline = Pipeline({"loop": {"method": method}}, sensor="rs16")
+    frames = []
     for points, t_s, point_times in zip(seq.scans, seq.times, seq.point_times, strict=True):
         pipeline.process(points[:, :3], float(t_s), time=point_times)
-    return pipeline
+        frames.append(pipeline.last_frame())
+    return pipeline, frames
 
 
 @pytest.fixture(scope="module")
@@ -54,12 +59,12 @@ def runs(sequence) -> dict[str, dict]:
     gt = Trajectory.from_matrices(sequence.poses)
     out = {}
     for method in METHODS:
-        pipeline = _run(sequence, method)
+        pipeline, frames = _run(sequence, method)
         result = ate(gt, Trajectory.from_matrices(pipeline.trajectory()))
         out[method] = {
             "ate": result.stats,
             "loops": pipeline.loop_events(),
-            "trajectory": pipeline.trajectory(),
+            "frames": frames,
         }
     return out
 
@@ -88,22 +93,33 @@ def test_fn_loop_closure_beats_icp_and_odometry(runs):
 
 @pytest.mark.parametrize("method", ["icp", "fn"])
 def test_no_false_loop_is_accepted(sequence, runs, method):
-    """A false loop is a wrong relative pose between two scans, which the pose graph then
-    enforces: the pair ends up misplaced against each other. A correct loop may join scans one
-    tree row apart (4.5-6 m, the 7 m radius search finds them and their views overlap), so the
-    check is the pair's relative pose after optimisation against the ground truth's."""
+    """A loop closure is false when its constraint is wrong: the registered relative pose of the
+    two scans differs from the ground truth's, and the pose graph then pulls them apart. Two
+    views of overlapping places make a true loop even when they are one tree row (4.5-6 m)
+    apart, which the 7 m radius search finds; the simulator's revisits (same place within 3 m)
+    are a subset of those. So every accepted loop's registered pose is checked against ground
+    truth, and its two scans must be within the search radius and the time gap apart."""
     gt = sequence.poses
-    est = runs[method]["trajectory"]
     accepted = [e for e in runs[method]["loops"] if e["accepted"]]
     assert accepted, f"{method} accepted no loop"
     for e in accepted:
         q, m = e["query"], e["match"]
         rel_gt = np.linalg.inv(gt[m]) @ gt[q]
-        rel_est = np.linalg.inv(est[m]) @ est[q]
-        error_m = float(np.linalg.norm(rel_gt[:3, 3] - rel_est[:3, 3]))
+        error = np.linalg.inv(rel_gt) @ np.asarray(e["T_match_query"])
+        error_m = float(np.linalg.norm(error[:3, 3]))
+        error_rad = float(np.arccos(np.clip((np.trace(error[:3, :3]) - 1) / 2, -1, 1)))
         assert np.linalg.norm(rel_gt[:3, 3]) < TRUE_LOOP_MAX_GAP_M, f"{method} loop {q}-{m}"
-        # Twice the ATE RMSE these runs reach: a wrong loop misplaces the pair by metres.
-        assert error_m < LOOP_PAIR_TOLERANCE_M, f"{method} loop {q}-{m}: {error_m:.2f} m off"
-        # A loop joins visits apart in time, not neighbouring scans.
+        assert error_m < LOOP_POSE_TOLERANCE_M, f"{method} loop {q}-{m}: {error_m:.2f} m off"
+        assert error_rad < LOOP_POSE_TOLERANCE_RAD, f"{method} loop {q}-{m}: {error_rad:.3f} rad"
         gap_s = sequence.times[q] - sequence.times[m]
         assert gap_s >= default_config()["loop"]["time_gap_s"]
+
+
+def test_timing_reports_every_loop_registration(runs):
+    for method in ("icp", "fn"):
+        frames, loops = runs[method]["frames"], runs[method]["loops"]
+        assert sum(f["loop_candidates"] for f in frames) == len(loops) > 0
+        registration_ms = sum(f["times_ms"]["loop_registration"] for f in frames)
+        assert registration_ms == pytest.approx(sum(e["time_ms"] for e in loops), rel=1e-6)
+        # LeGO-LOAM runs loop closure at 1 Hz: the loop step must fit well inside that second.
+        assert max(f["times_ms"]["loop"] for f in frames) < 1000.0
