@@ -56,7 +56,8 @@ dynamic_removal:
 # 7 m, 30 s, +-25 keyframes, 0.3); descriptor: the Scan Context match older than time_gap_s
 # within descriptor_max_distance, for drift beyond the radius. Each is registered against the
 # keyframes around it (older than time_gap_s) and accepted under fitness_gate_m2,
-# min_inlier_ratio, min_overlap_ratio (share within overlap_distance_m), and when it moves
+# min_inlier_ratio, min_overlap_ratio (share within overlap_distance_m), when the registered
+# scans are at most max_loop_distance_m apart (a revisit, not the next aisle), and when it moves
 # the estimate by at most agreement_allowance_m + agreement_drift_ratio * distance travelled.
 loop:
   agreement_allowance_m: 1.0
@@ -66,6 +67,7 @@ loop:
   fitness_gate_m2: 0.3
   max_correspondence_distance_m: 2.0
   max_iterations: 64
+  max_loop_distance_m: 3.0
   method: fn
   min_inlier_ratio: 0.3
   min_overlap_ratio: 0.5

@@ -59,6 +59,10 @@ std::string LoopCloser::rejection(const registration::RegistrationResult& r,
     return format("inlier ratio %.2f < %.2f", inlier_ratio, config_.min_inlier_ratio);
   if (overlap < config_.min_overlap_ratio)
     return format("overlap %.2f < %.2f", overlap, config_.min_overlap_ratio);
+  const double distance_m = r.T_target_source.translation().norm();
+  if (distance_m > config_.max_loop_distance_m)
+    return format("not a revisit: scans %.2f m apart > %.2f m", distance_m,
+                  config_.max_loop_distance_m);
   if (correction_m > allowed_m)
     return format("disagrees with odometry: correction %.2f m > allowed %.2f m", correction_m,
                   allowed_m);

@@ -167,6 +167,7 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(L, min_inlier_ratio)
       .LEGOFN_FIELD(L, overlap_distance_m)
       .LEGOFN_FIELD(L, min_overlap_ratio)
+      .LEGOFN_FIELD(L, max_loop_distance_m)
       .LEGOFN_FIELD(L, max_correspondence_distance_m)
       .LEGOFN_FIELD(L, max_iterations)
       .LEGOFN_FIELD(L, use_registration_information)
