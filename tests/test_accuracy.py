@@ -22,7 +22,8 @@ from legofn.sim import simulate
 #   stride 2 seed 0: 0.127 / 0.132 / 0.114    stride 3 seed 0: - / 0.169 / 0.177
 #   stride 4 seed 0: 0.177 / 0.191 / 0.180    stride 3 seed 1: 0.196 / 0.221 / 0.185
 #   stride 3 seed 2: 0.403 / 0.248 / 0.198
-# fn is lowest on four of five cuts; icp beats odometry alone only where odometry has drifted
+# and with the revisit and overlap gates (16:40 UTC): stride 2 seed 0: 0.122 / 0.157 / 0.110,
+# stride 3 seed 2: 0.383 / 0.239 / 0.197. fn is lowest on four of five cuts; icp beats odometry alone only where odometry has drifted
 # enough to correct (seed 2: 0.40 m). A loop-closure test needs that drift, so it uses seed 2;
 # docs/results.md has the full-length scenes.
 SEED = 2
@@ -31,9 +32,6 @@ METHODS = ("none", "icp", "fn")
 # LeGO-LOAM's ATE in the paper's Table 1 is 0.13 % (scene 1) to 0.6 % (scene 3) of the path
 # length; the bound for a faithful LeGO-LOAM (icp) is the loose end of that range.
 ICP_BOUND_FRACTION_OF_PATH = 0.005
-# Loops are searched within 7 m (LeGO-LOAM's radius); a pair farther apart in the ground truth
-# can only have been joined by a wrong match.
-TRUE_LOOP_MAX_GAP_M = 7.0
 # A registered loop pose this far from the truth is a wrong constraint (the runs' ATE is
 # 0.1-0.25 m; a wrong match is off by a tree spacing, 2 m, or a row spacing, 4.5 m).
 LOOP_POSE_TOLERANCE_M = 0.5
@@ -94,12 +92,14 @@ def test_fn_loop_closure_beats_icp_and_odometry(runs):
 @pytest.mark.parametrize("method", ["icp", "fn"])
 def test_no_false_loop_is_accepted(sequence, runs, method):
     """A loop closure is false when its constraint is wrong: the registered relative pose of the
-    two scans differs from the ground truth's, and the pose graph then pulls them apart. Two
-    views of overlapping places make a true loop even when they are one tree row (4.5-6 m)
-    apart, which the 7 m radius search finds; the simulator's revisits (same place within 3 m)
-    are a subset of those. So every accepted loop's registered pose is checked against ground
-    truth, and its two scans must be within the search radius and the time gap apart."""
+    two scans differs from the ground truth's, and the pose graph then pulls them apart. The 7 m
+    radius search also finds the neighbouring aisle (one tree row, 4.5-6 m); those pairs see
+    opposite faces of the row and register 0.5-0.8 m off, so the loop closer accepts revisits
+    only (registered scans within max_loop_distance_m = the simulator's 3 m revisit radius).
+    Every accepted loop's registered pose is checked against ground truth, its scans must be a
+    revisit in the simulator's sense (within 3 m, plus the pose tolerance), past the time gap."""
     gt = sequence.poses
+    revisit_m = sequence.meta["revisit_radius_m"]
     accepted = [e for e in runs[method]["loops"] if e["accepted"]]
     assert accepted, f"{method} accepted no loop"
     for e in accepted:
@@ -108,7 +108,8 @@ def test_no_false_loop_is_accepted(sequence, runs, method):
         error = np.linalg.inv(rel_gt) @ np.asarray(e["T_match_query"])
         error_m = float(np.linalg.norm(error[:3, 3]))
         error_rad = float(np.arccos(np.clip((np.trace(error[:3, :3]) - 1) / 2, -1, 1)))
-        assert np.linalg.norm(rel_gt[:3, 3]) < TRUE_LOOP_MAX_GAP_M, f"{method} loop {q}-{m}"
+        gap_m = float(np.linalg.norm(rel_gt[:3, 3]))
+        assert gap_m < revisit_m + LOOP_POSE_TOLERANCE_M, f"{method} loop {q}-{m}: {gap_m:.1f} m"
         assert error_m < LOOP_POSE_TOLERANCE_M, f"{method} loop {q}-{m}: {error_m:.2f} m off"
         assert error_rad < LOOP_POSE_TOLERANCE_RAD, f"{method} loop {q}-{m}: {error_rad:.3f} rad"
         gap_s = sequence.times[q] - sequence.times[m]
