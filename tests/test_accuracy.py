@@ -24,8 +24,8 @@ from legofn.sim import simulate
 #   stride 3 seed 2: 0.403 / 0.248 / 0.198
 # and with the revisit and overlap gates (16:40 UTC): stride 2 seed 0: 0.122 / 0.157 / 0.110,
 # stride 3 seed 2: 0.383 / 0.239 / 0.197. fn is lowest on four of five cuts; icp beats
-# odometry alone only where odometry has drifted enough to correct (seed 2: 0.40 m). A loop-closure test needs that drift, so it uses seed 2;
-# docs/results.md has the full-length scenes.
+# odometry alone only where odometry has drifted enough to correct (seed 2: 0.40 m). A
+# loop-closure test needs that drift, so it uses seed 2; docs/results.md has the full scenes.
 SEED = 2
 STRIDE = 3
 METHODS = ("none", "icp", "fn")
