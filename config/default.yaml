@@ -38,14 +38,15 @@ frontend:
 
 # Stage 7 (dynamic_removal.hpp, paper step 2): a keyframe cluster is dynamic when few of its
 # points have support in the loop clouds of the latest submap_keyframes keyframes and many lie
-# where the previous keyframe saw through; it is removed (with the edge/planar features within
+# where one of the free_space_keyframes latest keyframes' full scans saw through; it is removed (with the edge/planar features within
 # feature_radius_m) from what enters the map and loop registration.
 dynamic_removal:
   enabled: true
   feature_radius_m: 0.3
+  free_space_keyframes: 3
   max_support_ratio: 0.3
   min_cluster_points: 10
-  min_free_ratio: 0.3
+  min_free_ratio: 0.5
   see_through_margin_m: 0.6
   submap_keyframes: 10
   support_radius_m: 0.3
@@ -54,7 +55,9 @@ dynamic_removal:
 # distance: the nearest keyframe within search_radius_m and older than time_gap_s (LeGO-LOAM:
 # 7 m, 30 s, +-25 keyframes, 0.3); descriptor: the Scan Context match older than time_gap_s
 # within descriptor_max_distance, for drift beyond the radius. Each is registered against the
-# keyframes around it and accepted under fitness_gate_m2, min_inlier_ratio, and when it moves
+# keyframes around it (older than time_gap_s) and accepted under fitness_gate_m2,
+# min_inlier_ratio, min_overlap_ratio (share within overlap_distance_m), when the registered
+# scans are at most max_loop_distance_m apart (a revisit, not the next aisle), and when it moves
 # the estimate by at most agreement_allowance_m + agreement_drift_ratio * distance travelled.
 loop:
   agreement_allowance_m: 1.0
@@ -64,9 +67,12 @@ loop:
   fitness_gate_m2: 0.3
   max_correspondence_distance_m: 2.0
   max_iterations: 64
+  max_loop_distance_m: 3.0
   method: fn
   min_inlier_ratio: 0.3
+  min_overlap_ratio: 0.5
   min_interval_s: 1.0
+  overlap_distance_m: 0.3
   scan_context:
     lidar_height_m: 2.0
     max_radius_m: 60.0
