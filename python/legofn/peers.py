@@ -47,19 +47,32 @@ def _normalised_time(time_s: np.ndarray | None, n: int) -> np.ndarray:
     return (t - t.min()) / span if span > 0 else np.zeros(0)
 
 
+def _sweep_start_pose(
+    T_world_end: np.ndarray, T_prev_curr: np.ndarray, deskewed: bool
+) -> np.ndarray:
+    """KISS-ICP (>= 1.0) de-skews every point to the time of the sweep's last point, so with
+    per-point time its pose is the sensor's at the sweep end, one sweep after the pose that
+    `legofn run` and ground truth give (the sweep start, Frame.timestamp). Its own constant-
+    velocity model puts the sweep start one estimated motion back: T_end * T_prev_curr^-1.
+    Without per-point time KISS-ICP does not de-skew and its pose is already the scan's."""
+    return T_world_end.copy() if not deskewed else T_world_end @ np.linalg.inv(T_prev_curr)
+
+
 def run_kiss_icp(frames: Iterable) -> PeerResult:
     from kiss_icp.config import load_config
     from kiss_icp.kiss_icp import KissICP
 
-    config = load_config(None)
+    config = load_config(None)  # the defaults, as KISS-ICP's docs advise for most data
     odometry = KissICP(config)
     poses, stamps, times = [], [], []
     for frame in frames:
         points = np.asarray(frame.points, dtype=np.float64)
+        sweep_fraction = _normalised_time(frame.time, len(points))
         t0 = time.perf_counter()
-        odometry.register_frame(points, _normalised_time(frame.time, len(points)))
+        odometry.register_frame(points, sweep_fraction)
         times.append((time.perf_counter() - t0) * 1e3)
-        poses.append(odometry.last_pose.copy())
+        deskewed = config.data.deskew and len(sweep_fraction) > 0
+        poses.append(_sweep_start_pose(odometry.last_pose, odometry.last_delta, deskewed))
         stamps.append(frame.timestamp)
     return PeerResult(np.asarray(poses), np.asarray(stamps), np.asarray(times))
 
