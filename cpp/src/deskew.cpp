@@ -20,9 +20,14 @@ PointCloud deskew(const PointCloud& points, const std::vector<float>& time_s,
     throw InvalidInput("deskew: " + std::to_string(time_s.size()) + " times for " +
                        std::to_string(points.size()) + " points");
   if (!(scan_period_s > 0.0)) throw InvalidInput("deskew: scan_period_s must be positive");
+  // interpolate_motion per point, with the axis-angle decomposition (the costly part) done once.
+  const Eigen::AngleAxisd rotation(T_start_end.rotation());
+  const Vec3& translation = T_start_end.translation();
   PointCloud out(points.size());
-  for (std::size_t i = 0; i < points.size(); ++i)
-    out[i] = interpolate_motion(T_start_end, time_s[i] / scan_period_s) * points[i];
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const double s = time_s[i] / scan_period_s;
+    out[i] = Eigen::AngleAxisd(s * rotation.angle(), rotation.axis()) * points[i] + s * translation;
+  }
   return out;
 }
 

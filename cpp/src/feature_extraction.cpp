@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numeric>
 
+#include "legofn/error.hpp"
 #include "legofn/voxel_grid.hpp"
 
 namespace legofn {
@@ -24,19 +25,17 @@ struct RowPoint {
 /// Picks features in one row, following LeGO-LOAM's featureAssociation.
 class RowExtractor {
  public:
-  RowExtractor(const FeatureExtractionConfig& config, const PointCloud& points, int cols)
+  RowExtractor(const FeatureExtractionConfig& config, int cols)
       : cfg_(config),
-        points_(points),
         tan_incidence_(std::tan(config.max_incidence_rad)),
         column_rad_(2.0 * M_PI / cols) {}
 
-  void run(const std::vector<RowPoint>& row, int row_index, ScanFeatures& out) {
+  void run(const std::vector<RowPoint>& row, RowSelection& out) {
     const int k = cfg_.half_window;
     const int n = static_cast<int>(row.size());
     if (n < 2 * k + 1) return;
     compute_curvature(row);
     mark_unreliable(row);
-    less_flat_.clear();
     for (int s = 0; s < cfg_.sectors; ++s) {
       const int begin = k + (n - 2 * k) * s / cfg_.sectors;
       const int end = k + (n - 2 * k) * (s + 1) / cfg_.sectors;  // exclusive
@@ -44,21 +43,17 @@ class RowExtractor {
       order_.resize(static_cast<std::size_t>(end - begin));
       std::iota(order_.begin(), order_.end(), begin);
       std::sort(order_.begin(), order_.end(), [&](int a, int b) { return curv(a) < curv(b); });
-      pick_edges(row, row_index, out);
+      pick_edges(row, out);
       pick_flats(row, out);
       for (int i = begin; i < end; ++i)
-        if (!edge_[static_cast<std::size_t>(i)]) less_flat_.push_back(position(row, i));
-    }
-    for (const Vec3& p : voxel_downsample(less_flat_, cfg_.less_flat_voxel_m)) {
-      out.planar_less_flat.push_back(p);
-      out.planar_less_flat_row.push_back(row_index);
+        if (!edge_[static_cast<std::size_t>(i)]) out.less_flat.push_back(point(row, i));
     }
   }
 
  private:
   double curv(int i) const { return curvature_[static_cast<std::size_t>(i)]; }
-  const Vec3& position(const std::vector<RowPoint>& row, int i) const {
-    return points_[static_cast<std::size_t>(row[static_cast<std::size_t>(i)].point)];
+  static int point(const std::vector<RowPoint>& row, int i) {
+    return row[static_cast<std::size_t>(i)].point;
   }
 
   // LOAM eq. (1) on ranges, as LeGO-LOAM: c_i = (sum_{j in S} r_j - |S| r_i)^2.
@@ -124,7 +119,7 @@ class RowExtractor {
     }
   }
 
-  void pick_edges(const std::vector<RowPoint>& row, int row_index, ScanFeatures& out) {
+  void pick_edges(const std::vector<RowPoint>& row, RowSelection& out) {
     int count = 0;
     for (auto it = order_.rbegin(); it != order_.rend(); ++it) {
       const int i = *it;
@@ -133,16 +128,15 @@ class RowExtractor {
           row[static_cast<std::size_t>(i)].label == static_cast<int>(Label::kGround))
         continue;
       if (++count > cfg_.max_less_sharp_per_sector) break;
-      if (count <= cfg_.max_sharp_per_sector) out.edge_sharp.push_back(position(row, i));
-      out.edge_less_sharp.push_back(position(row, i));
-      out.edge_less_sharp_row.push_back(row_index);
+      if (count <= cfg_.max_sharp_per_sector) out.edge_sharp.push_back(point(row, i));
+      out.edge_less_sharp.push_back(point(row, i));
       edge_[static_cast<std::size_t>(i)] = 1;
       suppress_neighbours(row, i);
     }
   }
 
   // Planar query points come from the ground only (LeGO-LOAM): they drive the first LM step.
-  void pick_flats(const std::vector<RowPoint>& row, ScanFeatures& out) {
+  void pick_flats(const std::vector<RowPoint>& row, RowSelection& out) {
     int count = 0;
     for (const int i : order_) {
       if (curv(i) >= cfg_.planar_threshold || count >= cfg_.max_flat_per_sector) break;
@@ -150,69 +144,119 @@ class RowExtractor {
           row[static_cast<std::size_t>(i)].label != static_cast<int>(Label::kGround))
         continue;
       ++count;
-      out.planar_flat.push_back(position(row, i));
+      out.planar_flat.push_back(point(row, i));
       suppress_neighbours(row, i);
     }
   }
 
   const FeatureExtractionConfig& cfg_;
-  const PointCloud& points_;
   const double tan_incidence_, column_rad_;
   std::vector<double> curvature_;
   std::vector<char> picked_, edge_;
   std::vector<int> order_;
-  PointCloud less_flat_;
 };
 
-}  // namespace
-
-ScanFeatures extract_features(const RangeImage& image, const std::vector<int>& labels,
-                              const PointCloud& points_out, const FeatureExtractionConfig& config) {
-  ScanFeatures out;
-  RowExtractor extractor(config, points_out, image.cols);
-  std::vector<RowPoint> row;
+/// The selection of one range-image row.
+RowSelection select_row(const RangeImage& image, const std::vector<int>& labels, int r,
+                        const FeatureExtractionConfig& config, RowExtractor& extractor,
+                        std::vector<RowPoint>& row) {
+  RowSelection out;
+  row.clear();
   const int ground = static_cast<int>(Label::kGround);
   const int stride = std::max(config.ground_column_stride, 1);
   const double column_rad = 2.0 * M_PI / image.cols;
-  for (int r = 0; r < image.rows; ++r) {
-    row.clear();
-    for (int c = 0; c < image.cols; ++c) {
-      const auto px = static_cast<std::size_t>(image.pixel(r, c));
-      const int label = labels[px];
-      if (label < ground) continue;  // empty or outlier
-      const Vec3& p = points_out[static_cast<std::size_t>(image.point_index[px])];
-      if (label == ground) {
-        out.ground.push_back(p);
-        if (c % stride != 0) continue;
-      }
-      RowPoint rp{c, image.range_m[px], image.point_index[px], label};
-      // Walk into the dropped returns beside the point while the surface stays smooth; a cut
-      // through a wide surface (a wall seen at a grazing angle) is an artefact, the cut through
-      // the flank of a trunk is close enough to its silhouette.
-      auto continues = [&](int step) {
-        float last = rp.range_m;
-        double width_m = 0.0;
-        for (int k = 1; k <= image.cols / 4; ++k) {
-          const auto npx = static_cast<std::size_t>(
-              image.pixel(r, ((c + step * k) % image.cols + image.cols) % image.cols));
-          if (labels[npx] != static_cast<int>(Label::kOutlier) ||
-              std::abs(image.range_m[npx] - last) >= config.occlusion_jump_m)
-            return false;
-          last = image.range_m[npx];
-          width_m += last * column_rad;
-          if (width_m >= config.min_cut_surface_m) return true;
-        }
-        return false;
-      };
-      rp.continues_left = continues(-1);
-      rp.continues_right = continues(+1);
-      row.push_back(rp);
-      out.segmented.push_back(p);
-      out.segmented_label.push_back(label);
+  for (int c = 0; c < image.cols; ++c) {
+    const auto px = static_cast<std::size_t>(image.pixel(r, c));
+    const int label = labels[px];
+    if (label < ground) continue;  // empty or outlier
+    const int point = image.point_index[px];
+    if (label == ground) {
+      out.ground.push_back(point);
+      if (c % stride != 0) continue;
     }
-    extractor.run(row, r, out);
+    RowPoint rp{c, image.range_m[px], point, label};
+    // Walk into the dropped returns beside the point while the surface stays smooth; a cut
+    // through a wide surface (a wall seen at a grazing angle) is an artefact, the cut through
+    // the flank of a trunk is close enough to its silhouette.
+    auto continues = [&](int step) {
+      float last = rp.range_m;
+      double width_m = 0.0;
+      for (int k = 1; k <= image.cols / 4; ++k) {
+        const auto npx = static_cast<std::size_t>(
+            image.pixel(r, ((c + step * k) % image.cols + image.cols) % image.cols));
+        if (labels[npx] != static_cast<int>(Label::kOutlier) ||
+            std::abs(image.range_m[npx] - last) >= config.occlusion_jump_m)
+          return false;
+        last = image.range_m[npx];
+        width_m += last * column_rad;
+        if (width_m >= config.min_cut_surface_m) return true;
+      }
+      return false;
+    };
+    rp.continues_left = continues(-1);
+    rp.continues_right = continues(+1);
+    row.push_back(rp);
+    out.segmented.push_back(point);
+    out.segmented_label.push_back(label);
+  }
+  extractor.run(row, out);
+  return out;
+}
+
+template <class T>
+void append(std::vector<T>& to, const std::vector<T>& from) {
+  to.insert(to.end(), from.begin(), from.end());
+}
+
+}  // namespace
+
+FeatureSelection select_features(const RangeImage& image, const std::vector<int>& labels,
+                                 const FeatureExtractionConfig& config) {
+  if (labels.size() != image.point_index.size())
+    throw InvalidInput("feature extraction: labels do not match the range image");
+  FeatureSelection out;
+  out.rows.resize(static_cast<std::size_t>(std::max(image.rows, 0)));
+  // Rows are independent (LOAM's curvature runs along a beam), so they run in parallel; each
+  // keeps its own output and order, whatever the thread count.
+#pragma omp parallel
+  {
+    RowExtractor extractor(config, image.cols);
+    std::vector<RowPoint> row;
+#pragma omp for schedule(dynamic)
+    for (int r = 0; r < image.rows; ++r)
+      out.rows[static_cast<std::size_t>(r)] = select_row(image, labels, r, config, extractor, row);
   }
   return out;
+}
+
+ScanFeatures place_features(const FeatureSelection& selection, const PointCloud& points_out,
+                            const FeatureExtractionConfig& config) {
+  ScanFeatures out;
+  const auto gather = [&](const std::vector<int>& indices, PointCloud& to) {
+    for (const int i : indices) to.push_back(points_out.at(static_cast<std::size_t>(i)));
+  };
+  PointCloud less_flat;
+  for (std::size_t r = 0; r < selection.rows.size(); ++r) {
+    const RowSelection& row = selection.rows[r];
+    gather(row.edge_sharp, out.edge_sharp);
+    gather(row.edge_less_sharp, out.edge_less_sharp);
+    out.edge_less_sharp_row.insert(out.edge_less_sharp_row.end(), row.edge_less_sharp.size(),
+                                   static_cast<int>(r));
+    gather(row.planar_flat, out.planar_flat);
+    less_flat.clear();
+    gather(row.less_flat, less_flat);
+    append(out.planar_less_flat, voxel_downsample(less_flat, config.less_flat_voxel_m));
+    out.planar_less_flat_row.resize(out.planar_less_flat.size(), static_cast<int>(r));
+    gather(row.ground, out.ground);
+    gather(row.segmented, out.segmented);
+    append(out.segmented_label, row.segmented_label);
+  }
+  return out;
+}
+
+ScanFeatures extract_features(const RangeImage& image, const std::vector<int>& labels,
+                              const PointCloud& points_out, const FeatureExtractionConfig& config) {
+  return place_features(select_features(image, labels, config), points_out, config);
 }
 
 }  // namespace legofn

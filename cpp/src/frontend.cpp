@@ -1,6 +1,7 @@
 #include "legofn/frontend.hpp"
 
 #include "legofn/deskew.hpp"
+#include "legofn/error.hpp"
 
 namespace legofn {
 
@@ -10,20 +11,34 @@ FrontEnd::FrontEnd(const SensorModel& sensor, const FrontEndConfig& config)
 }
 
 ScanFeatures FrontEnd::process(const Scan& scan, const Pose& motion_guess) const {
+  return extract(scan, segment(scan), motion_guess);
+}
+
+SegmentedScan FrontEnd::segment(const Scan& scan) const {
   // The image is built from the raw measurement (rings and azimuths are what the sensor saw);
   // only the output positions are de-skewed.
-  const RangeImage image = project_to_range_image(scan, sensor_, config_.range_image);
-  std::vector<int> labels = segment_ground(image, scan.points, sensor_, config_.ground);
-  const int num_clusters = cluster_range_image(image, sensor_, config_.clustering, labels);
+  SegmentedScan out;
+  out.image = project_to_range_image(scan, sensor_, config_.range_image);
+  out.labels = segment_ground(out.image, scan.points, sensor_, config_.ground);
+  out.num_clusters = cluster_range_image(out.image, sensor_, config_.clustering, out.labels);
+  out.selection = select_features(out.image, out.labels, config_.features);
+  return out;
+}
 
-  const bool deskew_points = config_.deskew && !scan.time.empty();
+ScanFeatures FrontEnd::extract(const Scan& scan, const SegmentedScan& segmented,
+                               const Pose& motion_guess) const {
+  if (segmented.selection.rows.size() != static_cast<std::size_t>(segmented.image.rows))
+    throw InvalidInput("front end: the feature selection does not match the range image");
+  // No motion, nothing to undo: the raw points are the de-skewed ones.
+  const bool deskew_points =
+      config_.deskew && !scan.time.empty() && !motion_guess.isApprox(Pose::Identity(), 1e-12);
   const PointCloud deskewed =
       deskew_points ? deskew(scan.points, scan.time, motion_guess, sensor_.scan_period_s)
                     : PointCloud{};
   ScanFeatures features =
-      extract_features(image, labels, deskew_points ? deskewed : scan.points, config_.features);
-  features.num_clusters = num_clusters;
-  features.num_dropped_invalid = image.num_dropped_invalid;
+      place_features(segmented.selection, deskew_points ? deskewed : scan.points, config_.features);
+  features.num_clusters = segmented.num_clusters;
+  features.num_dropped_invalid = segmented.image.num_dropped_invalid;
   return features;
 }
 

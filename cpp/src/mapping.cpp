@@ -71,43 +71,104 @@ bool neighbourhood(const KdTree& tree, const PointCloud& map, const Vec3& q,
   return true;
 }
 
-void add_edge_residuals(const PointCloud& edge_lidar, const Pose& T, const SubMap& map,
-                        const MappingConfig& config, NormalEquations& eq) {
+/// A feature point matched to a line (edge) or plane (surf) of the sub-map. Edge: the residual
+/// is P (T p - point_m), P removing the along-line component. Surf: n . (T p) + d.
+struct Correspondence {
+  Vec3 p_lidar;
+  Mat3 P;        // edge only
+  Vec3 point_m;  // edge: the neighbours' mean
+  Vec3 normal;   // surf only
+  double d = 0.0;
+};
+
+/// LOAM's line test on the k neighbours of the edge point at p_world.
+bool match_edge(const Vec3& p_world, const SubMap& map, const MappingConfig& config,
+                Correspondence& c) {
   Neighbourhood n;
-  for (const Vec3& p : edge_lidar) {
-    const Vec3 pw = T * p;
-    if (!neighbourhood(map.edge_tree(), map.edge(), pw, config, n)) continue;
-    Eigen::SelfAdjointEigenSolver<Mat3> es;
-    es.computeDirect(n.covariance);   // closed form: the per-point cost of mapping
-    const Vec3 l = es.eigenvalues();  // ascending
-    if (l(2) < config.edge_linearity * l(1)) continue;  // not a line
-    const Vec3 u = es.eigenvectors().col(2);
-    const Mat3 P = Mat3::Identity() - u * u.transpose();  // removes the along-line component
-    const Vec3 r = P * (pw - n.mean);
-    eq.add(P * point_jacobian(pw), r, config.huber_delta_m);
-    ++eq.num_edge;
-  }
+  if (!neighbourhood(map.edge_tree(), map.edge(), p_world, config, n)) return false;
+  Eigen::SelfAdjointEigenSolver<Mat3> es;
+  es.computeDirect(n.covariance);   // closed form: the per-point cost of mapping
+  const Vec3 l = es.eigenvalues();  // ascending
+  if (l(2) < config.edge_linearity * l(1)) return false;  // not a line
+  const Vec3 u = es.eigenvectors().col(2);
+  c.P = Mat3::Identity() - u * u.transpose();
+  c.point_m = n.mean;
+  return true;
 }
 
-void add_surf_residuals(const PointCloud& surf_lidar, const Pose& T, const SubMap& map,
-                        const MappingConfig& config, NormalEquations& eq) {
+/// LOAM's plane test: every neighbour close to the plane fitted through them.
+bool match_surf(const Vec3& p_world, const SubMap& map, const MappingConfig& config,
+                Correspondence& c) {
   Neighbourhood n;
-  for (const Vec3& p : surf_lidar) {
-    const Vec3 pw = T * p;
-    if (!neighbourhood(map.surf_tree(), map.surf(), pw, config, n)) continue;
-    Eigen::SelfAdjointEigenSolver<Mat3> es;
-    es.computeDirect(n.covariance);
-    const Vec3 normal = es.eigenvectors().col(0);
-    const double d = -normal.dot(n.mean);
-    bool planar = true;
-    for (size_t i = 0; i < n.count && planar; ++i)
-      planar = std::abs(normal.dot(n.points[i]) + d) <= config.max_plane_residual_m;
-    if (!planar) continue;
-    Eigen::Matrix<double, 1, 1> r;
-    r(0) = normal.dot(pw) + d;
-    eq.add(normal.transpose() * point_jacobian(pw), r, config.huber_delta_m);
-    ++eq.num_surf;
+  if (!neighbourhood(map.surf_tree(), map.surf(), p_world, config, n)) return false;
+  Eigen::SelfAdjointEigenSolver<Mat3> es;
+  es.computeDirect(n.covariance);
+  c.normal = es.eigenvectors().col(0);
+  c.d = -c.normal.dot(n.mean);
+  for (size_t i = 0; i < n.count; ++i)
+    if (std::abs(c.normal.dot(n.points[i]) + c.d) > config.max_plane_residual_m) return false;
+  return true;
+}
+
+/// The correspondences of every feature point at pose T. The KD-tree searches are independent,
+/// so they run in parallel; the output keeps the input order whatever the thread count.
+template <class Match>
+std::vector<Correspondence> find_correspondences(const PointCloud& points_lidar, const Pose& T,
+                                                 const SubMap& map, const MappingConfig& config,
+                                                 Match match) {
+  const auto n = static_cast<std::ptrdiff_t>(points_lidar.size());
+  std::vector<Correspondence> all(points_lidar.size());
+  std::vector<char> found(points_lidar.size(), 0);
+#pragma omp parallel for schedule(static) if (n > 256)
+  for (std::ptrdiff_t i = 0; i < n; ++i) {
+    const auto k = static_cast<size_t>(i);
+    all[k].p_lidar = points_lidar[k];
+    found[k] = match(T * points_lidar[k], map, config, all[k]) ? 1 : 0;
   }
+  std::vector<Correspondence> out;
+  out.reserve(all.size());
+  for (size_t k = 0; k < all.size(); ++k)
+    if (found[k]) out.push_back(all[k]);
+  return out;
+}
+
+struct Correspondences {
+  std::vector<Correspondence> edge, surf;
+  Pose T_world_lidar = Pose::Identity();  ///< the pose they were found at
+
+  /// Re-searching finds the same neighbourhoods while the pose has moved much less than the map
+  /// spacing since the last search, so the LM steps near convergence re-use them.
+  bool still_valid(const Pose& T, const MappingConfig& config) const {
+    const Pose delta = T_world_lidar.inverse() * T;
+    return delta.translation().norm() < config.reuse_translation_m &&
+           Eigen::AngleAxisd(delta.rotation()).angle() < config.reuse_rotation_rad;
+  }
+};
+
+Correspondences find_all(const PointCloud& edge_lidar, const PointCloud& surf_lidar, const Pose& T,
+                         const SubMap& map, const MappingConfig& config) {
+  Correspondences c;
+  c.edge = find_correspondences(edge_lidar, T, map, config, match_edge);
+  c.surf = find_correspondences(surf_lidar, T, map, config, match_surf);
+  c.T_world_lidar = T;
+  return c;
+}
+
+NormalEquations linearise(const Correspondences& c, const Pose& T, const MappingConfig& config) {
+  NormalEquations eq;
+  for (const Correspondence& e : c.edge) {
+    const Vec3 pw = T * e.p_lidar;
+    eq.add(e.P * point_jacobian(pw), e.P * (pw - e.point_m), config.huber_delta_m);
+  }
+  for (const Correspondence& s : c.surf) {
+    const Vec3 pw = T * s.p_lidar;
+    Eigen::Matrix<double, 1, 1> r;
+    r(0) = s.normal.dot(pw) + s.d;
+    eq.add(s.normal.transpose() * point_jacobian(pw), r, config.huber_delta_m);
+  }
+  eq.num_edge = static_cast<int>(c.edge.size());
+  eq.num_surf = static_cast<int>(c.surf.size());
+  return eq;
 }
 
 Pose exp_left(const Vec6& xi, const Pose& T) {
@@ -144,10 +205,11 @@ MappingResult match_scan_to_map(const PointCloud& edge_lidar, const PointCloud& 
   result.T_world_lidar = T_world_lidar_guess;
   Pose T = T_world_lidar_guess;
   Mat6 projection = Mat6::Identity();  // onto the well-constrained directions
+  Correspondences matches;
   for (int it = 0; it < config.max_iterations; ++it) {
-    NormalEquations eq;
-    add_edge_residuals(edge_lidar, T, submap, config, eq);
-    add_surf_residuals(surf_lidar, T, submap, config, eq);
+    if (it == 0 || !matches.still_valid(T, config))
+      matches = find_all(edge_lidar, surf_lidar, T, submap, config);
+    const NormalEquations eq = linearise(matches, T, config);
     if (eq.num_edge + eq.num_surf < config.min_correspondences) break;
     if (it == 0) {
       // LOAM's degeneracy test (Zhang et al., ICRA 2016): freeze the eigen-directions of the

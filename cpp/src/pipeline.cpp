@@ -87,7 +87,8 @@ FrameResult Pipeline::process(const Scan& scan) {
   // two sweeps distorted alike (constant velocity), so the raw pair measures the motion. De-skewing
   // each sweep with the previous estimate first feeds that estimate back into the next one; we
   // measured the loop gain above 1 (the estimate oscillated and diverged on simulated data).
-  ScanFeatures features = frontend_.process(scan, Pose::Identity());
+  const SegmentedScan segmented = frontend_.segment(scan);
+  ScanFeatures features = frontend_.extract(scan, segmented, Pose::Identity());
   result.times.features_ms = ms_since(lap);
 
   const auto num_features = features.edge_less_sharp.size() + features.planar_less_flat.size();
@@ -110,7 +111,7 @@ FrameResult Pipeline::process(const Scan& scan) {
   // De-skew for the map: the sweep's own motion (constant velocity over one sweep) moves every
   // point to the sweep-start pose before scan-to-map matching and before it enters the map.
   if (config_.frontend.deskew && !scan.time.empty()) {
-    features = frontend_.process(scan, odom.T_prev_curr);
+    features = frontend_.extract(scan, segmented, odom.T_prev_curr);
     result.times.features_ms += ms_since(lap);
   }
 

@@ -70,6 +70,34 @@ TEST(Deskew, FrontEndUndoesMotionDistortion) {
   EXPECT_EQ(with.process(no_time, opt.T_start_end).segmented, without.process(scan).segmented);
 }
 
+// The pipeline segments a sweep once and places its features twice (raw for odometry,
+// de-skewed for mapping): that must equal running the whole front end with each motion.
+TEST(FrontEnd, OneSegmentationServesEveryDeskewing) {
+  const SensorModel sensor = synth::uniform_sensor(16, -15, 15, 1800);
+  synth::SimOptions opt;
+  opt.T_world_lidar = synth::make_pose(0, 0, 1.7, 0, 0, 0);
+  opt.T_start_end = synth::make_pose(1.5, 0.3, 0, 0, 0, deg(8));
+  opt.with_time = true;
+  const Scan scan = synth::simulate(room(), sensor, opt);
+  const FrontEnd front_end(sensor, {});
+  const SegmentedScan segmented = front_end.segment(scan);
+  for (const Pose& motion : {Pose::Identity(), opt.T_start_end}) {
+    const ScanFeatures once = front_end.extract(scan, segmented, motion);
+    const ScanFeatures full = front_end.process(scan, motion);
+    EXPECT_EQ(once.edge_less_sharp, full.edge_less_sharp);
+    EXPECT_EQ(once.planar_less_flat, full.planar_less_flat);
+    EXPECT_EQ(once.segmented, full.segmented);
+    EXPECT_EQ(once.segmented_label, full.segmented_label);
+    EXPECT_FALSE(once.edge_less_sharp.empty());
+  }
+  // The de-skewed placement moves the points, the raw one does not.
+  EXPECT_NE(front_end.extract(scan, segmented, opt.T_start_end).segmented,
+            front_end.extract(scan, segmented).segmented);
+  SegmentedScan other = segmented;
+  other.selection.rows.pop_back();
+  EXPECT_THROW(front_end.extract(scan, other), InvalidInput);
+}
+
 TEST(Deskew, RejectsMismatchedTimes) {
   EXPECT_THROW(deskew({Vec3::Zero()}, {0.f, 0.1f}, Pose::Identity(), 0.1), InvalidInput);
   EXPECT_THROW(deskew({Vec3::Zero()}, {0.f}, Pose::Identity(), 0.0), InvalidInput);

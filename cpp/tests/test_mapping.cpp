@@ -66,6 +66,32 @@ TEST(Mapping, RecoversKnownOffsetAgainstSubMap) {
             1e-3);
 }
 
+// Re-using correspondences near convergence must land where re-searching every step lands,
+// with fewer searches' worth of work but the same answer.
+TEST(Mapping, ReusedCorrespondencesConvergeLikeReSearching) {
+  std::mt19937 rng(3);
+  const Scene scene = make_scene(true);
+  const SubMap submap(scene.edge_world, scene.surf_world);
+  const Pose T_true = true_offset();
+  const PointCloud edge = observe(scene.edge_world, T_true, rng);
+  const PointCloud surf = observe(scene.surf_world, T_true, rng);
+  MappingConfig every_step;
+  every_step.reuse_translation_m = 0.0;
+  every_step.reuse_rotation_rad = 0.0;
+  const MappingResult searched =
+      match_scan_to_map(edge, surf, submap, Pose::Identity(), every_step);
+  const MappingResult reused =
+      match_scan_to_map(edge, surf, submap, Pose::Identity(), MappingConfig{});
+  ASSERT_TRUE(searched.matched && reused.matched);
+  EXPECT_LT((reused.T_world_lidar.translation() - T_true.translation()).norm(), 0.01);
+  EXPECT_LT((reused.T_world_lidar.translation() - searched.T_world_lidar.translation()).norm(),
+            2e-3);
+  EXPECT_LT(Eigen::AngleAxisd(reused.T_world_lidar.rotation().transpose() *
+                              searched.T_world_lidar.rotation())
+                .angle(),
+            2e-4);
+}
+
 TEST(Mapping, CorridorIsDegenerateAndKeepsGuessAlongIt) {
   std::mt19937 rng(2);
   const Scene scene = make_scene(false);

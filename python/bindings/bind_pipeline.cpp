@@ -138,6 +138,8 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(M, lm_damping)
       .LEGOFN_FIELD(M, convergence_translation_m)
       .LEGOFN_FIELD(M, convergence_rotation_rad)
+      .LEGOFN_FIELD(M, reuse_translation_m)
+      .LEGOFN_FIELD(M, reuse_rotation_rad)
       .LEGOFN_FIELD(M, min_correspondences);
   using SC = ScanContextConfig;
   py::class_<SC>(m, "ScanContextConfig")

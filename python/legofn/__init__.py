@@ -1,6 +1,13 @@
 """LeGO-LOAM-FN: LiDAR SLAM for orchards (LeGO-LOAM + Faster_GICP/NDT loop closure)."""
 
+import os
+
 from legofn.errors import InputError, LegofnError
+
+# The core's OpenMP threads sleep between parallel regions instead of spinning: a spinning thread
+# burns a core the rest of the scan needs whenever the machine is shared (measured: 2 spinning
+# threads ran 2.7x slower than 1 under load). Read once, when the core loads; set it to override.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 __version__ = "0.1.0"
 

@@ -36,6 +36,27 @@ struct FeatureExtractionConfig {
   double less_flat_voxel_m = 0.2;  ///< per-row downsampling of the less-flat points
 };
 
+/// The features of one range-image row as indices into Scan::points.
+struct RowSelection {
+  std::vector<int> edge_sharp, edge_less_sharp, planar_flat;
+  std::vector<int> less_flat;  ///< before the per-row voxel downsampling
+  std::vector<int> ground, segmented, segmented_label;
+};
+
+/// Which returns are features. It depends on the ranges and labels only, not on the output
+/// positions, so a sweep is selected once and placed again after de-skewing.
+struct FeatureSelection {
+  std::vector<RowSelection> rows;  ///< one per range-image row
+};
+
+/// The selection step of extract_features. Throws InvalidInput when labels do not match image.
+FeatureSelection select_features(const RangeImage& image, const std::vector<int>& labels,
+                                 const FeatureExtractionConfig& config);
+
+/// The placement step: ScanFeatures at the positions points_out (indexed like Scan::points).
+ScanFeatures place_features(const FeatureSelection& selection, const PointCloud& points_out,
+                            const FeatureExtractionConfig& config);
+
 /// Edge and planar features from a labelled range image (labels from segment_ground and
 /// cluster_range_image). points_out gives each pixel's output position (de-skewed or raw),
 /// indexed like Scan::points. Fills every field of ScanFeatures except the counters.

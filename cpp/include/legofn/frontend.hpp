@@ -18,6 +18,15 @@ struct FrontEndConfig {
   bool deskew = true;  ///< uses Scan::time when present
 };
 
+/// Stages 1-3 of one sweep and the choice of its features (paper step 1): everything that
+/// depends on the raw measurement only, not on where de-skewing puts the points.
+struct SegmentedScan {
+  RangeImage image;
+  std::vector<int> labels;  ///< per pixel (see Label), cluster ids >= 1
+  int num_clusters = 0;
+  FeatureSelection selection;
+};
+
 /// Stages 1-4 of one sweep: projection, ground, clusters, features (paper step 1).
 class FrontEnd {
  public:
@@ -28,6 +37,14 @@ class FrontEnd {
   /// per-point time (ignored when the scan has no time field). The output is in the sensor frame
   /// at the sweep start (Scan::timestamp).
   ScanFeatures process(const Scan& scan, const Pose& motion_guess = Pose::Identity()) const;
+
+  /// Stages 1-3 and the feature choice. They depend on the raw measurement only, so one
+  /// segmentation serves every de-skewing: process(scan, m) == extract(scan, segment(scan), m).
+  SegmentedScan segment(const Scan& scan) const;
+
+  /// The features of a segmentation of this scan, the points de-skewed by motion_guess.
+  ScanFeatures extract(const Scan& scan, const SegmentedScan& segmented,
+                       const Pose& motion_guess = Pose::Identity()) const;
 
   const SensorModel& sensor() const { return sensor_; }
   const FrontEndConfig& config() const { return config_; }

@@ -27,6 +27,13 @@ struct MappingConfig {
   double convergence_translation_m = 5e-4;
   double convergence_rotation_rad = 1e-4;
   int min_correspondences = 30;  ///< fewer matches: the guess is kept
+  /// LM steps re-use the correspondences (fitted lines and planes) found at an earlier pose
+  /// while the pose stays this close to it: the KD-tree searches are most of mapping's time, and
+  /// a shift of half the point noise (~1 cm) finds the same neighbourhoods. 0: search every step.
+  /// Measured on a simulated orchard: 2 cm saved a third of the CPU but moved the trajectory
+  /// (ATE with loop closure changed by 5 cm); 5 mm saves a quarter and keeps it within 5 mm.
+  double reuse_translation_m = 0.005;
+  double reuse_rotation_rad = 0.0005;  ///< 5 mm at 10 m
 };
 
 /// The features of the sub-map in the world frame with their KD-trees, rebuilt when a keyframe
@@ -63,7 +70,8 @@ struct MappingResult {
 };
 
 /// Refines T_world_lidar by Levenberg-Marquardt on point-to-line (edge) and point-to-plane
-/// (surf) distances against the sub-map. Correspondences are re-found every iteration.
+/// (surf) distances against the sub-map. Correspondences are re-found when an LM step moved the
+/// pose beyond reuse_translation_m or reuse_rotation_rad since they were found.
 MappingResult match_scan_to_map(const PointCloud& edge_lidar, const PointCloud& surf_lidar,
                                 const SubMap& submap, const Pose& T_world_lidar_guess,
                                 const MappingConfig& config);
