@@ -24,7 +24,10 @@ PointCloud deskew(const PointCloud& points, const std::vector<float>& time_s,
   const Eigen::AngleAxisd rotation(T_start_end.rotation());
   const Vec3& translation = T_start_end.translation();
   PointCloud out(points.size());
-  for (std::size_t i = 0; i < points.size(); ++i) {
+  const auto n = static_cast<std::ptrdiff_t>(points.size());
+#pragma omp parallel for schedule(static) if (n > 8192)
+  for (std::ptrdiff_t k = 0; k < n; ++k) {
+    const auto i = static_cast<std::size_t>(k);
     const double s = time_s[i] / scan_period_s;
     out[i] = Eigen::AngleAxisd(s * rotation.angle(), rotation.axis()) * points[i] + s * translation;
   }

@@ -233,9 +233,30 @@ ScanFeatures place_features(const FeatureSelection& selection, const PointCloud&
                             const FeatureExtractionConfig& config) {
   ScanFeatures out;
   const auto gather = [&](const std::vector<int>& indices, PointCloud& to) {
-    for (const int i : indices) to.push_back(points_out.at(static_cast<std::size_t>(i)));
+    for (const int i : indices) {
+      if (i < 0 || static_cast<std::size_t>(i) >= points_out.size())
+        throw InvalidInput("feature placement: the selection is of another scan");
+      to.push_back(points_out[static_cast<std::size_t>(i)]);
+    }
   };
-  PointCloud less_flat;
+  // The per-row downsampling of the less-flat points is most of the placement; rows are
+  // independent and keep their order.
+  const auto rows = static_cast<std::ptrdiff_t>(selection.rows.size());
+  std::vector<PointCloud> less_flat(selection.rows.size());
+  bool out_of_range = false;  // an exception cannot leave a parallel region
+#pragma omp parallel for schedule(dynamic) reduction(|| : out_of_range)
+  for (std::ptrdiff_t r = 0; r < rows; ++r) {
+    PointCloud row_points;
+    for (const int i : selection.rows[static_cast<std::size_t>(r)].less_flat) {
+      if (i < 0 || static_cast<std::size_t>(i) >= points_out.size()) {
+        out_of_range = true;
+        break;
+      }
+      row_points.push_back(points_out[static_cast<std::size_t>(i)]);
+    }
+    less_flat[static_cast<std::size_t>(r)] = voxel_downsample(row_points, config.less_flat_voxel_m);
+  }
+  if (out_of_range) throw InvalidInput("feature placement: the selection is of another scan");
   for (std::size_t r = 0; r < selection.rows.size(); ++r) {
     const RowSelection& row = selection.rows[r];
     gather(row.edge_sharp, out.edge_sharp);
@@ -243,9 +264,7 @@ ScanFeatures place_features(const FeatureSelection& selection, const PointCloud&
     out.edge_less_sharp_row.insert(out.edge_less_sharp_row.end(), row.edge_less_sharp.size(),
                                    static_cast<int>(r));
     gather(row.planar_flat, out.planar_flat);
-    less_flat.clear();
-    gather(row.less_flat, less_flat);
-    append(out.planar_less_flat, voxel_downsample(less_flat, config.less_flat_voxel_m));
+    append(out.planar_less_flat, less_flat[r]);
     out.planar_less_flat_row.resize(out.planar_less_flat.size(), static_cast<int>(r));
     gather(row.ground, out.ground);
     gather(row.segmented, out.segmented);
