@@ -7,6 +7,7 @@ run, with the ratios to KISS-ICP and the issue's goals checked (>= 2x KISS-ICP's
     .venv/bin/python benchmarks/pipeline.py --frames 100      # a quick check
     .venv/bin/python benchmarks/pipeline.py --long            # all of scene2 (~4600 rs16 scans):
                                                               # time per scan flat, RSS < 1 GB
+    .venv/bin/python benchmarks/pipeline.py --long --frames 60 --methods none   # check --long
     .venv/bin/python benchmarks/pipeline.py --markdown docs/benchmarks.md
 
 KISS-ICP comes from PyPI (`pip install kiss-icp`); it is installed into the venv if missing. It
@@ -51,7 +52,7 @@ def ensure_kiss_icp() -> None:
 
 def sequence_specs(frames: int | None, long: bool) -> dict[str, dict]:
     if long:  # the whole of scene2: the 4600-scan flatness run
-        return {"rs16-orchard-long": dict(scenario="scene2", sensor="rs16", frames=None)}
+        return {"rs16-orchard-long": dict(scenario="scene2", sensor="rs16", frames=frames)}
     return {
         "rs16-orchard": dict(scenario="scene2", sensor="rs16", frames=frames),
         "hdl64-town": dict(scenario="town", sensor="hdl64", trajectory=str(KITTI00), frames=frames),
@@ -196,7 +197,9 @@ def goals(rows: list[dict], long: bool) -> list[str]:
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--frames", type=int, default=600, help="scans per sequence (default 600)")
+    p.add_argument(
+        "--frames", type=int, help="scans per sequence (default 600; --long: all of scene2)"
+    )
     p.add_argument("--long", action="store_true", help="the whole of scene2 on rs16 (~4600 scans)")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument(
@@ -211,10 +214,11 @@ def main() -> int:
     )
     if "kiss-icp" in methods:
         ensure_kiss_icp()
-    label = "long" if args.long else f"f{args.frames}"
+    frames = args.frames if args.frames or args.long else 600
+    label = ("long" if args.long else "") + (f"f{frames}" if frames else "")
     work = Path(args.work) / f"{label}-s{args.seed}"
     rows = []
-    specs = sequence_specs(args.frames, args.long)
+    specs = sequence_specs(frames, args.long)
     for name, data in make_sequences(work, specs, args.seed).items():
         rows += bench(name, data, methods, work, args.threads)
     text = table(rows)
@@ -224,7 +228,7 @@ def main() -> int:
     if args.markdown:
         stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
         machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"
-        scans = "scene2 in full" if args.long else f"{args.frames} scans"
+        scans = f"{frames} scans" if frames else "scene2 in full"
         with open(args.markdown, "a") as f:
             f.write(f"\n## Pipeline ({stamp}, {machine}, {scans})\n\n{text}\n\n")
             f.writelines(f"- {v}\n" for v in verdicts)
