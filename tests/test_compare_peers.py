@@ -60,3 +60,19 @@ def test_peer_command_line(tmp_path):
     else:
         assert r.returncode == 3 and r.stderr.strip().count("\n") == 0
         assert "kiss-icp is not installed" in r.stderr
+
+
+def test_kiss_icp_poses_are_moved_to_the_sweep_start():
+    """KISS-ICP de-skews to the sweep end; at constant velocity the sweep start is one motion
+    back, which is where the previous sweep ended. Without de-skewing nothing moves."""
+    rng = np.random.default_rng(0)
+    step = np.eye(4)
+    step[:3, :3] = np.array(
+        [[np.cos(0.1), -np.sin(0.1), 0], [np.sin(0.1), np.cos(0.1), 0], [0, 0, 1]]
+    )
+    step[:3, 3] = rng.normal(size=3)
+    T_prev_end = np.eye(4)
+    T_prev_end[:3, 3] = rng.normal(size=3)
+    T_end = T_prev_end @ step
+    assert np.allclose(peers._sweep_start_pose(T_end, step, deskewed=True), T_prev_end)
+    assert np.allclose(peers._sweep_start_pose(T_end, step, deskewed=False), T_end)
