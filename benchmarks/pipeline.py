@@ -110,7 +110,14 @@ def time_per_scan(run_dir: Path) -> dict:
         totals = np.array([float(r["total_ms"]) for r in csv.DictReader(f)])
     k = max(1, len(totals) // 5)
     first, last = float(totals[:k].mean()), float(totals[-k:].mean())
-    return {"ms_first_fifth": first, "ms_last_fifth": last, "time_growth": last / max(first, 1e-9)}
+    # The sub-map fills during the first ~50 keyframes (~50 m): the second fifth is past that.
+    second = float(totals[k : 2 * k].mean()) if len(totals) >= 2 * k + 1 else first
+    return {
+        "ms_first_fifth": first,
+        "ms_second_fifth": second,
+        "ms_last_fifth": last,
+        "time_growth": last / max(first, 1e-9),
+    }
 
 
 def bench(name: str, data: Path, methods: list[str], work: Path, threads: int | None) -> list[dict]:
@@ -172,7 +179,8 @@ def goals(rows: list[dict], long: bool) -> list[str]:
             out.append(
                 f"{'PASS' if flat else 'FAIL'} {seq} {r['method']}: time per scan "
                 f"{r['ms_first_fifth']:.1f} -> {r['ms_last_fifth']:.1f} ms "
-                f"(x{r['time_growth']:.2f}, goal flat: <= 1.2)"
+                f"(x{r['time_growth']:.2f}, goal flat: <= 1.2; second fifth, sub-map full: "
+                f"{r['ms_second_fifth']:.1f} ms)"
             )
             small = r["peak_rss_mb"] < 1024
             out.append(
