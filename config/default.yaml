@@ -103,8 +103,8 @@ mapping:
   max_plane_residual_m: 0.2
   min_correspondences: 30
   num_neighbors: 5
-  reuse_rotation_rad: 0.0005
-  reuse_translation_m: 0.005
+  reuse_rotation_rad: 0.0002
+  reuse_translation_m: 0.002
   submap_keyframes: 50
 
 # Scans with fewer edge + planar features are not matched: their pose is extrapolated.

@@ -29,11 +29,12 @@ struct MappingConfig {
   int min_correspondences = 30;  ///< fewer matches: the guess is kept
   /// LM steps re-use the correspondences (fitted lines and planes) found at an earlier pose
   /// while the pose stays this close to it: the KD-tree searches are most of mapping's time, and
-  /// a shift of half the point noise (~1 cm) finds the same neighbourhoods. 0: search every step.
-  /// Measured on a simulated orchard: 2 cm saved a third of the CPU but moved the trajectory
-  /// (ATE with loop closure changed by 5 cm); 5 mm saves a quarter and keeps it within 5 mm.
-  double reuse_translation_m = 0.005;
-  double reuse_rotation_rad = 0.0005;  ///< 5 mm at 10 m
+  /// a shift well under the point noise (~1 cm) finds the same neighbourhoods. 0: search every
+  /// step. Measured on the accuracy test's orchard cut: 2 cm saved a third of mapping's CPU but
+  /// moved the trajectory (ATE with loop closure by 5 cm, a different loop accepted); 2 mm keeps
+  /// every ATE within 1 cm and the same loops.
+  double reuse_translation_m = 0.002;
+  double reuse_rotation_rad = 0.0002;  ///< 2 mm at 10 m
 };
 
 /// The features of the sub-map in the world frame with their KD-trees, rebuilt when a keyframe
