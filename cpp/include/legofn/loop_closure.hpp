@@ -37,7 +37,7 @@ struct LoopConfig {
   /// and the registered pose puts the two scans at most this far apart: a loop is a revisit of
   /// the same place. The 7 m search also finds the neighbouring aisle (4.5-6 m, one tree row
   /// between): those views see opposite faces of the row's canopy, and their registration is
-  /// off by 0.5-0.8 m (measured on scene3), a wrong constraint. 3 m = the simulator's revisits.
+  /// off by 0.5-0.8 m (measured on scene3), a wrong constraint. 3 m: under one row spacing.
   double max_loop_distance_m = 3.0;
   double max_correspondence_distance_m = 2.0;
   int max_iterations = 64;
