@@ -18,10 +18,14 @@ Mat3 skew(const Vec3& v) {
   return S;
 }
 
-/// d(p_world)/d(xi) for the left perturbation T <- exp(xi) T, xi = (rotation, translation).
-Mat36 point_jacobian(const Vec3& p_world) {
+/// d(p_world)/d(xi) for the perturbation R <- exp(w) R, t <- t + v of T = (R, t), xi = (w, v):
+/// a rotation about the sensor, as LOAM's (R, t) parameters. A rotation about the world origin
+/// (T <- exp(xi) T) would be nearly a translation far from the origin: its Jacobian grows with
+/// the distance travelled, the eigen-directions mix rotation and translation, and the sensor's
+/// own yaw gets a small eigenvalue, so the degeneracy test froze it ~50 m from the origin.
+Mat36 point_jacobian(const Vec3& p_world, const Vec3& t_world_lidar) {
   Mat36 J;
-  J << -skew(p_world), Mat3::Identity();
+  J << -skew(p_world - t_world_lidar), Mat3::Identity();
   return J;
 }
 
@@ -158,25 +162,27 @@ NormalEquations linearise(const Correspondences& c, const Pose& T, const Mapping
   NormalEquations eq;
   for (const Correspondence& e : c.edge) {
     const Vec3 pw = T * e.p_lidar;
-    eq.add(e.P * point_jacobian(pw), e.P * (pw - e.point_m), config.huber_delta_m);
+    eq.add(e.P * point_jacobian(pw, T.translation()), e.P * (pw - e.point_m), config.huber_delta_m);
   }
   for (const Correspondence& s : c.surf) {
     const Vec3 pw = T * s.p_lidar;
     Eigen::Matrix<double, 1, 1> r;
     r(0) = s.normal.dot(pw) + s.d;
-    eq.add(s.normal.transpose() * point_jacobian(pw), r, config.huber_delta_m);
+    eq.add(s.normal.transpose() * point_jacobian(pw, T.translation()), r, config.huber_delta_m);
   }
   eq.num_edge = static_cast<int>(c.edge.size());
   eq.num_surf = static_cast<int>(c.surf.size());
   return eq;
 }
 
-Pose exp_left(const Vec6& xi, const Pose& T) {
-  Pose dT = Pose::Identity();
+/// The update of point_jacobian: R <- exp(w) R, t <- t + v.
+Pose apply_update(const Vec6& xi, const Pose& T) {
+  Pose out = T;
   const double angle = xi.head<3>().norm();
-  if (angle > 0.0) dT.linear() = Eigen::AngleAxisd(angle, xi.head<3>() / angle).toRotationMatrix();
-  dT.translation() = xi.tail<3>();
-  return dT * T;
+  if (angle > 0.0)
+    out.linear() = Eigen::AngleAxisd(angle, xi.head<3>() / angle).toRotationMatrix() * T.linear();
+  out.translation() += xi.tail<3>();
+  return out;
 }
 
 }  // namespace
@@ -230,7 +236,7 @@ MappingResult match_scan_to_map(const PointCloud& edge_lidar, const PointCloud& 
     A.diagonal() += config.lm_damping * eq.H.diagonal();
     const Vec6 dx = projection * A.ldlt().solve(-eq.g);
     if (!dx.allFinite()) break;
-    T = exp_left(dx, T);
+    T = apply_update(dx, T);
     result.T_world_lidar = T;
     result.matched = true;
     result.iterations = it + 1;

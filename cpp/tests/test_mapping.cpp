@@ -92,6 +92,37 @@ TEST(Mapping, ReusedCorrespondencesConvergeLikeReSearching) {
             2e-4);
 }
 
+// Scan-to-map matching must not depend on where the world origin is: the same scan against the
+// same map, both moved rigidly far from the origin (as after a long run), gives the same normal
+// equations up to a rotation. With a perturbation about the world origin the sensor's yaw became
+// almost a translation there, got a small eigenvalue and was frozen by the degeneracy test.
+TEST(Mapping, FarFromWorldOriginMatchesLikeAtIt) {
+  const Scene scene = make_scene(true);
+  const Pose T_true = true_offset();
+  Pose T_far_world = Pose::Identity();  // 360 m out, turned by 2.5 rad
+  T_far_world.linear() = Eigen::AngleAxisd(2.5, Vec3::UnitZ()).toRotationMatrix();
+  T_far_world.translation() = Vec3(300.0, -200.0, 3.0);
+  std::mt19937 rng_near(4), rng_far(4);  // same noise: the same scan in the lidar frame
+  const MappingResult near = match_scan_to_map(
+      observe(scene.edge_world, T_true, rng_near), observe(scene.surf_world, T_true, rng_near),
+      SubMap(scene.edge_world, scene.surf_world), Pose::Identity(), MappingConfig{});
+  PointCloud edge_far, surf_far;
+  for (const Vec3& p : scene.edge_world) edge_far.push_back(T_far_world * p);
+  for (const Vec3& p : scene.surf_world) surf_far.push_back(T_far_world * p);
+  const MappingResult far = match_scan_to_map(
+      observe(scene.edge_world, T_true, rng_far), observe(scene.surf_world, T_true, rng_far),
+      SubMap(edge_far, surf_far), T_far_world, MappingConfig{});
+  ASSERT_TRUE(near.matched && far.matched);
+  EXPECT_FALSE(far.degenerate);
+  // Within 5%: rounding breaks ties between equidistant grid neighbours differently, which
+  // changes a few matches. Rotating about the world origin made the smallest ~1e4 times smaller.
+  for (int i = 0; i < 6; ++i)
+    EXPECT_NEAR(far.eigenvalues(i), near.eigenvalues(i), 0.05 * near.eigenvalues(i)) << i;
+  const Pose error = (T_far_world * T_true).inverse() * far.T_world_lidar;
+  EXPECT_LT(error.translation().norm(), 0.01);
+  EXPECT_LT(Eigen::AngleAxisd(error.rotation()).angle(), 1e-3);
+}
+
 TEST(Mapping, CorridorIsDegenerateAndKeepsGuessAlongIt) {
   std::mt19937 rng(2);
   const Scene scene = make_scene(false);
