@@ -109,7 +109,7 @@ def bench_scene(scene: str, data: Path, methods: list[str], work: Path, args) ->
     rows = []
     for method in methods:
         out = work / "runs" / data.name / method
-        m = pb.measure(pb.command(method, data, out, "rs16"))
+        m = pb.measure(pb.command(method, data, out, "rs16"), None)
         row = {"scene": scene, "method": method, "scans": len(gt), "path_m": path_m, **m}
         if m["ok"]:
             ate = evaluate_run(out, data / "poses.txt")
