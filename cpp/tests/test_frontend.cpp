@@ -45,15 +45,26 @@ TEST(Deskew, InterpolationEndsAndComposes) {
   EXPECT_TRUE((half * half).linear().isApprox(T.linear(), 1e-12));
 }
 
+// A 16-beam sweep of room() during which the sensor moves 1.5 m and turns 8 deg.
+struct MovingSweep {
+  SensorModel sensor = synth::uniform_sensor(16, -15, 15, 1800);
+  synth::SimOptions opt;
+  Scan scan;
+  MovingSweep() {
+    opt.T_world_lidar = synth::make_pose(0, 0, 1.7, 0, 0, 0);
+    opt.T_start_end = synth::make_pose(1.5, 0.3, 0, 0, 0, deg(8));
+    opt.with_time = true;
+    scan = synth::simulate(room(), sensor, opt);
+  }
+};
+
 // A sensor moving 1.5 m and turning 8 deg during the sweep smears the walls by decimetres; the
 // de-skewed sweep expressed at the sweep start lies on them again.
 TEST(Deskew, FrontEndUndoesMotionDistortion) {
-  const SensorModel sensor = synth::uniform_sensor(16, -15, 15, 1800);
-  synth::SimOptions opt;
-  opt.T_world_lidar = synth::make_pose(0, 0, 1.7, 0, 0, 0);
-  opt.T_start_end = synth::make_pose(1.5, 0.3, 0, 0, 0, deg(8));
-  opt.with_time = true;
-  const Scan scan = synth::simulate(room(), sensor, opt);
+  const MovingSweep sweep;
+  const SensorModel& sensor = sweep.sensor;
+  const synth::SimOptions& opt = sweep.opt;
+  const Scan& scan = sweep.scan;
   const FrontEnd with(sensor, {});
   FrontEndConfig off;
   off.deskew = false;
@@ -73,12 +84,10 @@ TEST(Deskew, FrontEndUndoesMotionDistortion) {
 // The pipeline segments a sweep once and places its features twice (raw for odometry,
 // de-skewed for mapping): that must equal running the whole front end with each motion.
 TEST(FrontEnd, OneSegmentationServesEveryDeskewing) {
-  const SensorModel sensor = synth::uniform_sensor(16, -15, 15, 1800);
-  synth::SimOptions opt;
-  opt.T_world_lidar = synth::make_pose(0, 0, 1.7, 0, 0, 0);
-  opt.T_start_end = synth::make_pose(1.5, 0.3, 0, 0, 0, deg(8));
-  opt.with_time = true;
-  const Scan scan = synth::simulate(room(), sensor, opt);
+  const MovingSweep sweep;
+  const SensorModel& sensor = sweep.sensor;
+  const synth::SimOptions& opt = sweep.opt;
+  const Scan& scan = sweep.scan;
   const FrontEnd front_end(sensor, {});
   const SegmentedScan segmented = front_end.segment(scan);
   for (const Pose& motion : {Pose::Identity(), opt.T_start_end}) {
