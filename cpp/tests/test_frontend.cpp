@@ -62,9 +62,7 @@ struct MovingSweep {
 // de-skewed sweep expressed at the sweep start lies on them again.
 TEST(Deskew, FrontEndUndoesMotionDistortion) {
   const MovingSweep sweep;
-  const SensorModel& sensor = sweep.sensor;
-  const synth::SimOptions& opt = sweep.opt;
-  const Scan& scan = sweep.scan;
+  const auto& [sensor, opt, scan] = sweep;
   const FrontEnd with(sensor, {});
   FrontEndConfig off;
   off.deskew = false;
@@ -85,9 +83,7 @@ TEST(Deskew, FrontEndUndoesMotionDistortion) {
 // de-skewed for mapping): that must equal running the whole front end with each motion.
 TEST(FrontEnd, OneSegmentationServesEveryDeskewing) {
   const MovingSweep sweep;
-  const SensorModel& sensor = sweep.sensor;
-  const synth::SimOptions& opt = sweep.opt;
-  const Scan& scan = sweep.scan;
+  const auto& [sensor, opt, scan] = sweep;
   const FrontEnd front_end(sensor, {});
   const SegmentedScan segmented = front_end.segment(scan);
   for (const Pose& motion : {Pose::Identity(), opt.T_start_end}) {
