@@ -8,7 +8,7 @@ from raw points), the same 1 m correspondence gate, 64 iterations at most, the s
 convergence thresholds and 20 neighbours for covariances, and a start perturbed by 0.5 m and
 5 degrees. Each thread count runs in its own process with OMP_NUM_THREADS set, so libraries
 that only read it (Open3D) use the same count. Installs its peers itself: small_gicp and open3d
-with pip into this interpreter, PCL with apt (libpcl-dev) plus the small program in
+with pip into this interpreter (every installed package held at its version, then `pip check`), PCL with apt (libpcl-dev) plus the small program in
 benchmarks/pcl, built into build/bench-pcl.
 """
 
@@ -45,9 +45,23 @@ def ensure_python_peers() -> None:
             __import__(module)
         except ImportError:
             missing.append(package)
-    if missing:
-        print(f"installing {' '.join(missing)} with pip", file=sys.stderr)
-        subprocess.run([sys.executable, "-m", "pip", "install", "-q", *missing], check=True)
+    if not missing:
+        return
+    # Every installed package is held at its version: the peers' own dependencies must not
+    # move the venv's (open3d's pulled psutil past ouster-sdk's psutil<6).
+    pip = [sys.executable, "-m", "pip"]
+    freeze = subprocess.run([*pip, "freeze", "--exclude-editable"], capture_output=True, text=True)
+    pins = [line for line in freeze.stdout.splitlines() if "==" in line]
+    with tempfile.NamedTemporaryFile("w", suffix=".txt", delete=False) as f:
+        f.write("\n".join(pins) + "\n")
+    print(f"installing {' '.join(missing)} with pip (installed packages held)", file=sys.stderr)
+    try:
+        subprocess.run([*pip, "install", "-q", "-c", f.name, *missing], check=True)
+    finally:
+        os.unlink(f.name)
+    check = subprocess.run([*pip, "check"], capture_output=True, text=True)
+    if check.returncode != 0:
+        sys.exit(f"pip check failed after installing {' '.join(missing)}:\n{check.stdout}")
 
 
 def ensure_pcl_bench() -> Path | None:
