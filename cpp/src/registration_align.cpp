@@ -24,19 +24,20 @@ struct FitnessSum {
   }
 };
 
-/// num_inliers and fitness (mean squared inlier distance) of the final transform.
+/// num_inliers and fitness (mean squared inlier distance) of the final transform. warm: the last
+/// association of the method (one per source point) or empty; it bounds the searches, exactly.
 void score(const PreparedCloud& source, const PreparedCloud& target, double max_dist_m,
-           int num_threads, RegistrationResult& result) {
+           int num_threads, const std::vector<std::size_t>& warm, RegistrationResult& result) {
   const double max_sq = max_dist_m * max_dist_m;
   const Pose& T = result.T_target_source;
+  const bool has_warm = warm.size() == source.size();
   const FitnessSum sum = detail::reduce_deterministic<FitnessSum>(
       source.size(), num_threads, [&](std::size_t i, FitnessSum& acc) {
-        std::size_t j = 0;
-        double sq = 0.0;
-        // The gate bounds the search (knn_within keeps points strictly inside its bound).
-        if (target.tree().knn_within(T * source.points()[i], 1, std::nextafter(max_sq, HUGE_VAL),
-                                     &j, &sq) == 1) {
-          acc.sq_dist += sq;
+        const Vec3 q = T * source.points()[i];
+        std::size_t j = has_warm ? warm[i] : target.size();
+        detail::nearest_warm_started(target.tree(), target.points(), q, max_sq, j);
+        if (j < target.size()) {
+          acc.sq_dist += (target.points()[j] - q).squaredNorm();
           ++acc.count;
         }
       });
@@ -77,6 +78,7 @@ RegistrationResult run(const PreparedCloud& source, const PreparedCloud& target,
   LazyCovariances source_covs(source.points(), source.tree(), options.num_neighbors, eager(source));
   LazyCovariances target_covs(target.points(), target.tree(), options.num_neighbors, eager(target));
   RegistrationResult result;
+  std::vector<std::size_t> matches;  // the last association, when the method has one per point
   switch (method) {
     case Method::kIcp:
       result = detail::align_icp(source, target, options);
@@ -85,7 +87,7 @@ RegistrationResult run(const PreparedCloud& source, const PreparedCloud& target,
       result = detail::align_plane_icp(source, target, options);
       break;
     case Method::kGicp:
-      result = detail::align_gicp(source, target, source_covs, target_covs, options);
+      result = detail::align_gicp(source, target, source_covs, target_covs, options, &matches);
       break;
     case Method::kFasterGicp: {
       source_covs.require_all(options.num_threads);
@@ -103,19 +105,42 @@ RegistrationResult run(const PreparedCloud& source, const PreparedCloud& target,
       // filtered source too: the first filter's points serve both steps.
       source_covs.require_all(options.num_threads);
       const auto kept = detail::planarity_filter(source_covs, source.size(), options);
-      const RegistrationResult coarse = detail::align_faster_gicp(
-          source, target, source_covs, target_covs, kept, options, /*refine=*/false);
+      // With the polish, the filtered phase hands over at 10 cm / 0.1 rad (1000x the default
+      // thresholds): NDT's Newton steps are cheaper than GICP iterations and the polish settles
+      // the last digits either way (the same end point as 10x, on 27 pairs, in less time).
+      const double handover = options.fn.gicp_polish ? 1000.0 : 10.0;
+      const RegistrationResult coarse =
+          detail::align_faster_gicp(source, target, source_covs, target_covs, kept, options,
+                                    /*refine=*/false, handover, &matches);
       RegistrationOptions fine_options = options;
       fine_options.T_target_source_guess = coarse.T_target_source;
+      if (options.fn.gicp_polish) {
+        // NDT only has to bring the pose into the polish's quadratic range: 10x the thresholds.
+        fine_options.translation_eps_m *= 10.0;
+        fine_options.rotation_eps_rad *= 10.0;
+      }
       PointCloud filtered;
       filtered.reserve(kept.size());
       for (std::size_t i : kept) filtered.push_back(source.points()[i]);
       result = detail::align_ndt(filtered, target, fine_options);
       result.iterations += coarse.iterations;
+      if (options.fn.gicp_polish) {
+        // Engineering choice (FnOptions): GICP on every source point from NDT's result. The
+        // information stays NDT's Hessian, the weight the loop closure has always received.
+        RegistrationOptions polish_options = options;
+        polish_options.T_target_source_guess = result.T_target_source;
+        // The coarse stage's matches bound the polish's first search (exact either way).
+        const RegistrationResult polished =
+            detail::align_gicp(source, target, source_covs, target_covs, polish_options, &matches);
+        result.T_target_source = polished.T_target_source;
+        result.converged = polished.converged;
+        result.iterations += polished.iterations;
+      }
       break;
     }
   }
-  score(source, target, options.max_correspondence_distance_m, options.num_threads, result);
+  score(source, target, options.max_correspondence_distance_m, options.num_threads, matches,
+        result);
   return result;
 }
 

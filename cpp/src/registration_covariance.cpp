@@ -41,8 +41,9 @@ PointCovariance estimate_covariance(const PointCloud& cloud, const KdTree& tree,
 std::vector<PointCovariance> estimate_covariances(const PointCloud& cloud, const KdTree& tree,
                                                   int num_neighbors, int num_threads) {
   std::vector<PointCovariance> out(cloud.size());
-  detail::parallel_for(cloud.size(), num_threads, [&](std::size_t i) {
-    out[i] = estimate_covariance(cloud, tree, i, num_neighbors);
+  const std::vector<std::size_t>& order = tree.leaf_order();  // cache-friendly, see require_all
+  detail::parallel_for(order.size(), num_threads, [&](std::size_t o) {
+    out[order[o]] = estimate_covariance(cloud, tree, order[o], num_neighbors);
   });
   return out;
 }
@@ -72,9 +73,8 @@ void LazyCovariances::require(const std::vector<std::size_t>& indices, int num_t
 }
 
 void LazyCovariances::require_all(int num_threads) {
-  std::vector<std::size_t> all(cloud_.size());
-  std::iota(all.begin(), all.end(), std::size_t{0});
-  require(all, num_threads);
+  // In the tree's leaf order: consecutive queries visit the same leaves, which stay in cache.
+  require(tree_.leaf_order(), num_threads);
 }
 
 }  // namespace legofn::registration

@@ -152,10 +152,17 @@ RegistrationResult align_faster_gicp(const PreparedCloud& source, const Prepared
                                      const LazyCovariances& source_covs,
                                      LazyCovariances& target_covs,
                                      const std::vector<std::size_t>& kept,
-                                     const RegistrationOptions& options, bool refine) {
+                                     const RegistrationOptions& options, bool refine,
+                                     double handover_factor, std::vector<std::size_t>* matches) {
   FasterGicpProblem problem{source, target, source_covs, target_covs, options,
                             kept,   {},     {},          {},          {}};
-  return gauss_newton(problem, problem.points.size(), options, /*filter=*/true, refine);
+  RegistrationResult result = gauss_newton(problem, problem.points.size(), options,
+                                           /*filter=*/true, refine, handover_factor);
+  if (matches != nullptr) {
+    matches->assign(source.size(), target.size());
+    for (std::size_t k = 0; k < problem.match.size(); ++k) (*matches)[kept[k]] = problem.match[k];
+  }
+  return result;
 }
 
 }  // namespace legofn::registration::detail

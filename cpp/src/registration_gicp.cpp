@@ -2,6 +2,7 @@
 // ICP's linearize() finds the nearest target point of T * a itself, so the search and the
 // accumulation share one parallel pass; GICP searches first (see GicpProblem).
 #include <Eigen/LU>
+#include <utility>
 #include <vector>
 
 #include "legofn/registration/methods.hpp"
@@ -127,11 +128,15 @@ RegistrationResult align_plane_icp(const PreparedCloud& source, const PreparedCl
 
 RegistrationResult align_gicp(const PreparedCloud& source, const PreparedCloud& target,
                               LazyCovariances& source_covs, LazyCovariances& target_covs,
-                              const RegistrationOptions& options) {
+                              const RegistrationOptions& options,
+                              std::vector<std::size_t>* matches) {
   const double gate = options.max_correspondence_distance_m;
   GicpProblem problem{source, target, source_covs, target_covs, gate * gate, options.num_threads,
                       {},     {}};
-  return gauss_newton(problem, source.size(), options);
+  if (matches != nullptr && matches->size() == source.size()) problem.match = *matches;
+  RegistrationResult result = gauss_newton(problem, source.size(), options);
+  if (matches != nullptr) *matches = std::move(problem.match);
+  return result;
 }
 
 }  // namespace legofn::registration::detail

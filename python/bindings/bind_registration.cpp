@@ -31,6 +31,10 @@ void bind_registration(py::module_& m) {
       .def_readwrite("max_line_search_steps", &reg::NdtOptions::max_line_search_steps)
       .def_readwrite("neighbor_cells", &reg::NdtOptions::neighbor_cells);
 
+  py::class_<reg::FnOptions>(m, "FnOptions")
+      .def(py::init<>())
+      .def_readwrite("gicp_polish", &reg::FnOptions::gicp_polish);
+
   py::class_<reg::RegistrationOptions>(m, "RegistrationOptions")
       .def(py::init<>())
       .def_property(
@@ -48,7 +52,8 @@ void bind_registration(py::module_& m) {
       .def_readwrite("num_threads", &reg::RegistrationOptions::num_threads)
       .def_readwrite("seed", &reg::RegistrationOptions::seed)
       .def_readwrite("faster_gicp", &reg::RegistrationOptions::faster_gicp)
-      .def_readwrite("ndt", &reg::RegistrationOptions::ndt);
+      .def_readwrite("ndt", &reg::RegistrationOptions::ndt)
+      .def_readwrite("fn", &reg::RegistrationOptions::fn);
 
   py::class_<reg::RegistrationResult>(m, "RegistrationResult")
       .def_property_readonly(

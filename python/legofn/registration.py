@@ -26,6 +26,7 @@ _NDT_KEYS = (
     "max_line_search_steps",
     "neighbor_cells",
 )
+_FN_KEYS = ("gicp_polish",)
 _GENERAL_KEYS = ("num_neighbors", "translation_eps_m", "rotation_eps_rad")
 
 
@@ -77,18 +78,20 @@ def _options(
     o.max_correspondence_distance_m = float(max_correspondence_distance)
     o.max_iterations = int(max_iterations)
     o.seed = int(seed)
-    faster, ndt = o.faster_gicp, o.ndt
+    faster, ndt, fn = o.faster_gicp, o.ndt, o.fn
     for key, value in method_options.items():
         if key in _FASTER_GICP_KEYS:
             setattr(faster, key, value)
         elif key in _NDT_KEYS:
             setattr(ndt, key, value)
+        elif key in _FN_KEYS:
+            setattr(fn, key, value)
         elif key in _GENERAL_KEYS:
             setattr(o, key, value)
         else:
-            known = ", ".join(_FASTER_GICP_KEYS + _NDT_KEYS + _GENERAL_KEYS)
+            known = ", ".join(_FASTER_GICP_KEYS + _NDT_KEYS + _FN_KEYS + _GENERAL_KEYS)
             raise RegistrationInputError(None, f"unknown option '{key}' (known: {known})")
-    o.faster_gicp, o.ndt = faster, ndt
+    o.faster_gicp, o.ndt, o.fn = faster, ndt, fn
     return o
 
 
@@ -108,7 +111,9 @@ def align(
 
     `method` is one of METHODS. Method options go as keywords: sigma, sigma_d,
     min_kept_fraction (faster_gicp, fn); resolution_m, min_points_per_cell, outlier_ratio,
-    max_step_m, max_line_search_steps, neighbor_cells (ndt, fn); num_neighbors,
+    max_step_m, max_line_search_steps, neighbor_cells (ndt, fn); gicp_polish (fn: False
+    returns NDT's result, the paper's fn exactly; True, the default, polishes it with GICP on
+    every source point, see docs/benchmarks.md); num_neighbors,
     translation_eps_m, rotation_eps_rad. Raises RegistrationInputError (a ValueError) for
     unusable input.
     """

@@ -1,7 +1,6 @@
 #pragma once
 
 #include <cstdint>
-#include <unordered_map>
 #include <vector>
 
 #include "legofn/types.hpp"
@@ -28,9 +27,15 @@ class NdtGrid {
 
  private:
   std::int64_t key(const Eigen::Vector3i& v) const;
+  std::size_t slot(std::int64_t key) const;  // open addressing: the key's slot or an empty one
   double resolution_m_;
   std::vector<Cell> cells_;
-  std::unordered_map<std::int64_t, std::size_t> index_;
+  // Cell index by key in a power-of-two table with linear probing: NDT looks a cell up for
+  // every source point at every evaluation, and std::unordered_map's node chasing was the
+  // largest part of fn's NDT step.
+  std::vector<std::int64_t> keys_;
+  std::vector<std::int32_t> cell_of_slot_;  // -1: empty
+  std::size_t mask_ = 0;
 };
 
 }  // namespace legofn::registration

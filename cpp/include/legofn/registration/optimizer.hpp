@@ -114,11 +114,13 @@ inline Vec6 solve_step(const LinearSystem& sys, double damping) {
 /// linearize(i, T, LinearSystem&) for source point i. With filter = true the problem starts
 /// with its association filter on; on convergence, if refine, it continues with every
 /// association (all = true) until it converges again, so the filter speeds up the approach
-/// without biasing the end point. The information matrix is the last Hessian.
+/// without biasing the end point. The filtered phase ends at a step handover_factor times the
+/// convergence thresholds (or once the steps stop shrinking). The information matrix is the
+/// last Hessian.
 template <class Problem>
 RegistrationResult gauss_newton(Problem& problem, std::size_t num_source,
                                 const RegistrationOptions& options, bool filter = false,
-                                bool refine = true) {
+                                bool refine = true, double handover_factor = 10.0) {
   RegistrationResult result;
   Pose T = options.T_target_source_guess;
   constexpr double kDamping = 1e-6;
@@ -135,11 +137,12 @@ RegistrationResult gauss_newton(Problem& problem, std::size_t num_source,
     T = apply_increment(T, dx);
     result.iterations = it + 1;
     result.information = sys.H;
-    // The filtered objective moves a little with its subset: its phase ends at a 10x coarser
-    // step or once the steps stop shrinking, and the pass over every association (or NDT, in
-    // fn) settles the last digits.
+    // The filtered objective moves a little with its subset: its phase ends at a coarser step
+    // or once the steps stop shrinking, and the pass over every association (or NDT, in fn)
+    // settles the last digits.
     const double step = dx.norm();
-    const bool filtered_done = !all && (step_converged(dx / 10.0, options) || step >= last_step);
+    const bool filtered_done =
+        !all && (step_converged(dx / handover_factor, options) || step >= last_step);
     last_step = step;
     if (all ? step_converged(dx, options) : filtered_done) {
       if (all || !refine) {

@@ -39,6 +39,15 @@ struct NdtOptions {
   bool neighbor_cells = false;     ///< also score against the 6 face neighbours (7x the work)
 };
 
+/// fn's last stage, an engineering choice beyond the paper (docs/benchmarks.md has the
+/// measurements): on sparse 16-beam orchard scans NDT's optimum (eq. 8-9 on 1 m cells) was
+/// further from the truth than GICP's on most revisit pairs, so fn's NDT result is the start of
+/// a GICP polish on every source point instead of the answer.
+struct FnOptions {
+  /// false: the paper's fn exactly (faster_gicp, then NDT's result is returned).
+  bool gicp_polish = true;
+};
+
 /// Options shared by every method; method-specific knobs have their own structs.
 struct RegistrationOptions {
   Pose T_target_source_guess = Pose::Identity();
@@ -52,6 +61,7 @@ struct RegistrationOptions {
   std::uint64_t seed = 42;  ///< random sampling in faster_gicp is seeded: same input, same output
   FasterGicpOptions faster_gicp;
   NdtOptions ndt;
+  FnOptions fn;
 };
 
 }  // namespace legofn::registration
