@@ -8,8 +8,8 @@ from raw points), the same 1 m correspondence gate, 64 iterations at most, the s
 convergence thresholds and 20 neighbours for covariances, and a start perturbed by 0.5 m and
 5 degrees. Each thread count runs in its own process with OMP_NUM_THREADS set, so libraries
 that only read it (Open3D) use the same count. Installs its peers itself: small_gicp and open3d
-with pip into this interpreter (every installed package held at its version, then `pip check`), PCL with apt (libpcl-dev) plus the small program in
-benchmarks/pcl, built into build/bench-pcl.
+with pip into this interpreter (every installed package held at its version, then `pip check`),
+PCL with apt (libpcl-dev) plus the small program in benchmarks/pcl, built into build/bench-pcl.
 """
 
 from __future__ import annotations
