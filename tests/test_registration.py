@@ -113,3 +113,21 @@ def test_bad_input_raises_clear_value_error(source, kwargs, message) -> None:
     with pytest.raises(RegistrationInputError, match=message) as info:
         align(source, target, **kwargs)
     assert isinstance(info.value, ValueError)
+
+
+@pytest.mark.parametrize("pair", ["kitti94-95", "av2"])
+def test_fn_polish_ends_at_gicps_optimum_and_the_papers_fn_stays_available(pair: str) -> None:
+    """fn polishes NDT's result with GICP on every source point (an engineering choice, see
+    docs/benchmarks.md): it ends where gicp ends, to within both runs' 1e-4 convergence steps
+    (1 mm, 0.005 degrees allow for that). gicp_polish=False is the paper's fn: NDT's result."""
+    source, target, T_true = PAIRS[pair]
+    init = _perturbed(T_true, seed=7)
+    gicp = align(source, target, method="gicp", init=init)
+    fn = align(source, target, method="fn", init=init)
+    t_gap, r_gap = _errors(fn.T_target_source, gicp.T_target_source)
+    assert fn.converged and t_gap <= 1e-3 and r_gap <= 0.005, f"{t_gap * 100:.3f} cm {r_gap:.4f}"
+    paper = align(source, target, method="fn", init=init, gicp_polish=False)
+    t_err, r_err = _errors(paper.T_target_source, T_true)
+    assert paper.converged and t_err <= 0.02 and r_err <= 0.1
+    # NDT's optimum is not GICP's: without the polish the result differs measurably.
+    assert _errors(paper.T_target_source, gicp.T_target_source)[0] > 1e-3

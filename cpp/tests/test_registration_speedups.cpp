@@ -1,14 +1,19 @@
 // The exact shortcuts behind registration's speed: the bounded KD-tree search, the warm-started
-// nearest neighbour and covariances computed on demand must give what the plain versions give.
+// nearest neighbour, covariances computed on demand and the NDT grid's open-addressing table
+// must give what the plain versions give.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <map>
 #include <numeric>
 #include <random>
+#include <tuple>
 #include <vector>
 
 #include "legofn/kdtree.hpp"
 #include "legofn/registration/covariance.hpp"
+#include "legofn/registration/ndt_grid.hpp"
 #include "legofn/registration/optimizer.hpp"
 
 namespace reg = legofn::registration;
@@ -117,6 +122,45 @@ TEST(LazyCovariances, EqualEagerOnesAndComputeEachOnce) {
   from_eager.require(wanted, 1);
   EXPECT_EQ(from_eager.num_computed(), 0u);
   EXPECT_EQ(from_eager[42].covariance, eager[42].covariance);
+}
+
+TEST(NdtGrid, TableFindsExactlyTheCellsABruteForceMapHolds) {
+  // Thousands of cells on both sides of every axis' zero (negative keys), a third of them below
+  // the 5-point minimum: every lookup must agree with a std::map of the voxel counts and means.
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-20.0, 20.0);
+  PointCloud points;
+  for (int i = 0; i < 30000; ++i) points.emplace_back(u(rng), u(rng), 0.25 * u(rng));
+  const double res = 1.3;
+  using Key = std::tuple<int, int, int>;
+  auto key_of = [&](const Vec3& p) {
+    return Key{static_cast<int>(std::floor(p.x() / res)), static_cast<int>(std::floor(p.y() / res)),
+               static_cast<int>(std::floor(p.z() / res))};
+  };
+  std::map<Key, std::pair<int, Vec3>> cells;
+  for (const Vec3& p : points) {
+    auto& c = cells.try_emplace(key_of(p), 0, Vec3::Zero()).first->second;  // Eigen: no zero-init
+    ++c.first;
+    c.second += p;
+  }
+  std::size_t full = 0;
+  for (const auto& [k, c] : cells) full += c.first >= 5 ? 1 : 0;
+  const reg::NdtGrid grid(points, res, 5);
+  ASSERT_EQ(grid.size(), full);
+  ASSERT_GT(full, 1000u);
+  ASSERT_LT(full, cells.size());
+  const reg::NdtGrid::Cell* found[7];
+  const PointCloud queries = cloud_with_ties(4000, 12);  // inside, outside and on empty cells
+  for (const Vec3& q : queries) {
+    const Vec3 p(4.0 * q.x(), 4.0 * q.y(), q.z());
+    const auto it = cells.find(key_of(p));
+    const bool expected = it != cells.end() && it->second.first >= 5;
+    ASSERT_EQ(grid.lookup(p, false, found), expected ? 1 : 0);
+    if (expected) {
+      EXPECT_LT((found[0]->mean - it->second.second / static_cast<double>(it->second.first)).norm(),
+                1e-9);
+    }
+  }
 }
 
 }  // namespace
