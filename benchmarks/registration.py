@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/registration.py [--repeats 3] [--markdown]
     .venv/bin/python benchmarks/registration.py --repeats 1 --pairs kitti00 --threads 1  # quick
+    .venv/bin/python benchmarks/registration.py --sweep 0 1 2  # 27 pairs, accuracy summary
 
 Every method gets the same raw clouds, the same 0.25 m downsampling (timed: each call starts
 from raw points), the same 1 m correspondence gate, 64 iterations at most, the same
@@ -109,23 +110,62 @@ def av2_pair() -> dict[str, Pair]:
     return {"av2": (ds[1].points, ds[0].points, ds.gt_poses[1])}
 
 
-def sim_pairs(max_pairs: int = 2) -> dict[str, Pair]:
+def sim_pairs(max_pairs: int = 2, seed: int = 0) -> dict[str, Pair]:
     """Orchard loop pairs from legofn.sim: two scans of the same place >= 30 s apart (the
-    simulator's revisits), de-skewed (no motion distortion) so that the ground truth is exact."""
+    simulator's revisits, evenly spaced), de-skewed (no motion distortion) so that the ground
+    truth is exact."""
     try:
         from legofn.sim import simulate
     except ImportError:
         print("legofn.sim not available: orchard pairs skipped", file=sys.stderr)
         return {}
-    seq = simulate("demo", sensor="rs16", seed=0, stride=5, motion_distortion=False)
+    seq = simulate("demo", sensor="rs16", seed=seed, stride=5, motion_distortion=False)
     pairs = {}
     step = max(1, len(seq.revisits) // max_pairs)
+    tag = "" if seed == 0 else f" s{seed}"
     for i, j in seq.revisits[::step][:max_pairs]:
         T = np.linalg.inv(seq.poses[i]) @ seq.poses[j]
         src, tgt = (seq.scans[k][:, :3].astype(np.float64) for k in (j, i))
         gap_s = seq.times[j] - seq.times[i]
-        pairs[f"orchard {i}-{j} ({gap_s:.0f} s)"] = (src, tgt, T)
+        pairs[f"orchard{tag} {i}-{j} ({gap_s:.0f} s)"] = (src, tgt, T)
     return pairs
+
+
+def sweep(seeds: list[int], per_seed: int, repeats: int) -> str:
+    """Accuracy and CPU time on many pairs, 1 thread: KITTI, av2 and per_seed orchard revisit
+    pairs of each simulator seed, against small_gicp's GICP on the same pair and start. CPU time
+    (process time, best of repeats) is less disturbed by a shared machine than wall time."""
+    pairs = {**kitti_pairs(), **av2_pair()}
+    for seed in seeds:
+        pairs |= sim_pairs(per_seed, seed)
+    methods: dict[str, Runner] = {"small_gicp GICP": small_gicp_runner("GICP", 1)}
+    for m in ("gicp", "faster_gicp", "ndt", "fn"):
+        methods[f"legofn {m}"] = legofn_runner(m, 1)
+    methods["legofn fn, no polish"] = legofn_runner("fn", 1, gicp_polish=False)
+    err = {m: [] for m in methods}
+    cpu = {m: [] for m in methods}
+    for index, (src, tgt, T_true) in enumerate(pairs.values()):
+        init = perturbed(T_true, seed=index)
+        for name, run in methods.items():
+            best = np.inf
+            for _ in range(repeats):
+                start = time.process_time()
+                T = run(src, tgt, init)
+                best = min(best, time.process_time() - start)
+            err[name].append(100 * errors(T, T_true)[0])
+            cpu[name].append(best)
+    base_e, base_t = np.array(err["small_gicp GICP"]), np.array(cpu["small_gicp GICP"])
+    lines = [f"sweep: {len(pairs)} pairs (KITTI, av2, orchard seeds {seeds}), 1 thread",
+             "method                 t err cm median/mean  worse/better than small_gicp by"
+             " > 0.1 cm   CPU time x small_gicp median/max"]  # fmt: skip
+    for name in methods:
+        e, ratio = np.array(err[name]), np.array(cpu[name]) / base_t
+        lines.append(
+            f"  {name:<21} {np.median(e):5.2f} / {e.mean():5.2f}   "
+            f"{int((e > base_e + 0.1).sum()):2d} / {int((e < base_e - 0.1).sum()):2d}"
+            f"                          {np.median(ratio):.2f} / {ratio.max():.2f}"
+        )
+    return "\n".join(lines)
 
 
 def perturbed(T: np.ndarray, seed: int, meters: float = 0.5, degrees: float = 5.0) -> np.ndarray:
@@ -147,7 +187,7 @@ def errors(T: np.ndarray, T_true: np.ndarray) -> tuple[float, float]:
 Runner = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
-def legofn_runner(method: str, threads: int) -> Runner:
+def legofn_runner(method: str, threads: int, **extra) -> Runner:
     from legofn.registration import align
 
     def run(src: np.ndarray, tgt: np.ndarray, init: np.ndarray) -> np.ndarray:
@@ -155,7 +195,7 @@ def legofn_runner(method: str, threads: int) -> Runner:
             src, tgt, method=method, init=init, num_threads=threads,
             downsampling_resolution=VOXEL_M, max_correspondence_distance=MAX_CORR_M,
             max_iterations=MAX_IT, num_neighbors=NEIGHBORS, translation_eps_m=EPS,
-            rotation_eps_rad=EPS, resolution_m=NDT_RESOLUTION_M,
+            rotation_eps_rad=EPS, resolution_m=NDT_RESOLUTION_M, **extra,
         ).T_target_source  # fmt: skip
 
     return run
@@ -301,8 +341,18 @@ def main() -> None:
     parser.add_argument("--markdown", action="store_true", help="print a Markdown table")
     parser.add_argument("--pairs", help="only the pairs whose name contains this (e.g. kitti00)")
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="thread counts")
+    parser.add_argument(
+        "--sweep", type=int, nargs="*", metavar="SEED",
+        help="instead: accuracy and CPU time on KITTI, av2 and 8 orchard pairs per seed "
+        "(default seeds 0 1 2), 1 thread, summarised against small_gicp's GICP",
+    )  # fmt: skip
     parser.add_argument("--child-threads", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.sweep is not None:
+        ensure_python_peers()
+        os.environ["OMP_NUM_THREADS"] = "1"
+        print(sweep(args.sweep or [0, 1, 2], 8, args.repeats))
+        return
     if args.child_threads:
         print(json.dumps(measure(args.child_threads, args.repeats, args.pairs)))
         return
