@@ -15,7 +15,8 @@ enum class Method {
   kGicp,        ///< generalized ICP (Segal et al. 2009)
   kFasterGicp,  ///< GICP with the paper's two acceptance-rejection filters (eq. 1-5)
   kNdt,         ///< NDT, Newton's method on Magnusson's score (eq. 6-9)
-  kFn,          ///< faster_gicp, then ndt from its result: the paper's loop registration
+  kFn,          ///< faster_gicp, then ndt from its result (the paper's loop registration),
+                ///< then a GICP polish unless options.fn.gicp_polish is false (FnOptions)
 };
 
 /// "icp", "plane_icp", "gicp", "faster_gicp", "ndt" or "fn"; throws InvalidInput otherwise.
