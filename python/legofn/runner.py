@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from legofn.datasets.prefetch import Prefetcher
 from legofn.io import TrajectoryWriter, write_pcd, write_poses_kitti, write_poses_tum
 from legofn.io._atomic import atomic_open
 
@@ -31,6 +32,7 @@ class RunOptions:
     max_frames: int | None = None
     progress: bool = True
     map_format: str = "pcd"  # or "ply"
+    prefetch: int = 2  # scans loaded ahead in a background thread
 
 
 @dataclass
@@ -126,9 +128,10 @@ def run_sequence(dataset, pipeline, options: RunOptions, resolved_config: dict) 
     usage0 = resource.getrusage(resource.RUSAGE_SELF)
     t0 = time.perf_counter()
     bar = _progress(len(indices), options.progress)
+    # The next scans load in a thread while the C++ pipeline (GIL released) runs on this one.
+    prefetch = Prefetcher(dataset, indices, depth=options.prefetch)
     try:
-        for i in indices:
-            frame = dataset[i]
+        for i, frame in zip(indices, prefetch, strict=False):
             T = pipeline.process(
                 frame.points,
                 frame.timestamp,
@@ -156,6 +159,7 @@ def run_sequence(dataset, pipeline, options: RunOptions, resolved_config: dict) 
         state.interrupted = True
         print("\ninterrupted: writing what was done", file=sys.stderr)
     finally:
+        prefetch.close()
         bar.close()
         traj.close()
         timing.close()
