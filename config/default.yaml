@@ -102,6 +102,8 @@ mapping:
     distance_m: 1.0
     edge_voxel_m: 0.2
     loop_voxel_m: 0.4
+    scan_max_edge_points: 1500
+    scan_max_surf_points: 3000
     surf_voxel_m: 0.4
   lm_damping: 0.001
   max_iterations: 10

@@ -119,12 +119,15 @@ FrameResult Pipeline::process(const Scan& scan) {
   }
 
   // 6. Mapping: refine against the sub-map of the latest keyframes.
+  take_submap();
   if (submap_) {
     const MappingConfig& mc = config_.mapping;
-    const MappingResult m =
-        match_scan_to_map(voxel_downsample(features.edge_less_sharp, mc.keyframes.edge_voxel_m),
-                          voxel_downsample(features.planar_less_flat, mc.keyframes.surf_voxel_m),
-                          *submap_, T_world_lidar, mc);
+    const MappingResult m = match_scan_to_map(
+        voxel_downsample_capped(features.edge_less_sharp, mc.keyframes.edge_voxel_m,
+                                mc.keyframes.scan_max_edge_points),
+        voxel_downsample_capped(features.planar_less_flat, mc.keyframes.surf_voxel_m,
+                                mc.keyframes.scan_max_surf_points),
+        *submap_, T_world_lidar, mc);
     T_world_lidar = m.T_world_lidar;
     result.degenerate = result.degenerate || m.degenerate;
   }
@@ -193,10 +196,17 @@ bool Pipeline::add_keyframe(const ScanFeatures& features, const PointCloud& scan
       result.times.pose_graph_ms = ms_since(lap);
     }
   }
-  // The sub-map follows the new keyframe and any correction of the old ones.
-  submap_ = SubMap::from_keyframes(keyframes_, config_.mapping);
+  // The sub-map follows the new keyframe and any correction of the old ones. The next scan
+  // needs it only at its mapping step, so it is built on another thread meanwhile (its front end
+  // and odometry leave most of a second core idle); take_submap() collects it.
+  next_submap_ = std::async(std::launch::async,
+                            [this] { return submap_window_.update(keyframes_, config_.mapping); });
   result.times.mapping_ms += ms_since(lap);
   return optimised;
+}
+
+void Pipeline::take_submap() {
+  if (next_submap_.valid()) submap_ = next_submap_.get();
 }
 
 Pose Pipeline::trajectory_pose(int scan_index) const {

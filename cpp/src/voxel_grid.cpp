@@ -1,8 +1,11 @@
 #include "legofn/voxel_grid.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
+
+#include "legofn/error.hpp"
 
 namespace legofn {
 
@@ -92,6 +95,78 @@ PointCloud voxel_downsample(const PointCloud& cloud, double resolution_m) {
   }
   for (std::size_t i = 0; i < sums.size(); ++i) sums[i] /= counts[i];
   return sums;
+}
+
+PointCloud voxel_downsample_capped(const PointCloud& cloud, double resolution_m, int max_points) {
+  PointCloud out = voxel_downsample(cloud, resolution_m);
+  if (max_points <= 0 || resolution_m <= 0.0) return out;
+  // Points on surfaces thin out with the square of the voxel, on edges linearly: the square
+  // root of the excess is the smallest step that can reach the budget, and a few steps do.
+  for (int step = 0; step < 8 && out.size() > static_cast<std::size_t>(max_points); ++step) {
+    const double excess = static_cast<double>(out.size()) / max_points;
+    resolution_m *= std::max(1.1, std::sqrt(excess));
+    out = voxel_downsample(cloud, resolution_m);
+  }
+  return out;
+}
+
+VoxelMap::VoxelMap(double resolution_m) : resolution_m_(resolution_m), inv_(1.0 / resolution_m) {
+  if (!(resolution_m > 0.0)) throw InvalidInput("voxel map: resolution_m must be > 0");
+}
+
+std::size_t VoxelMap::KeyHash::operator()(const Eigen::Vector3i& k) const {
+  const std::uint64_t h =
+      (static_cast<std::uint64_t>(static_cast<std::uint32_t>(k.x())) * 73856093u) ^
+      (static_cast<std::uint64_t>(static_cast<std::uint32_t>(k.y())) * 19349669u) ^
+      (static_cast<std::uint64_t>(static_cast<std::uint32_t>(k.z())) * 83492791u);
+  return static_cast<std::size_t>(h * 0x9E3779B97F4A7C15ull >> 16);
+}
+
+Eigen::Vector3i VoxelMap::key(const Vec3& p) const {
+  return (p * inv_).array().floor().cast<int>();  // the voxels of voxel_downsample
+}
+
+void VoxelMap::add(const PointCloud& points) {
+  for (const Vec3& p : points) {
+    if (!p.allFinite()) continue;
+    auto [it, inserted] = slots_.try_emplace(key(p), 0u);
+    if (inserted) {
+      if (free_slots_.empty()) {
+        it->second = static_cast<std::uint32_t>(cells_.size());
+        cells_.emplace_back();
+      } else {
+        it->second = free_slots_.back();
+        free_slots_.pop_back();
+      }
+    }
+    Cell& c = cells_[it->second];
+    c.sum += p;
+    ++c.count;
+  }
+}
+
+void VoxelMap::remove(const PointCloud& points) {
+  for (const Vec3& p : points) {
+    if (!p.allFinite()) continue;
+    const auto it = slots_.find(key(p));
+    if (it == slots_.end()) continue;  // never added: nothing to take away
+    Cell& c = cells_[it->second];
+    if (--c.count > 0) {
+      c.sum -= p;
+      continue;
+    }
+    c = Cell{};  // an emptied voxel restarts from an exact zero: no rounding carried over
+    free_slots_.push_back(it->second);
+    slots_.erase(it);
+  }
+}
+
+PointCloud VoxelMap::centroids() const {
+  PointCloud out;
+  out.reserve(slots_.size());
+  for (const Cell& c : cells_)
+    if (c.count > 0) out.push_back(c.sum / c.count);
+  return out;
 }
 
 }  // namespace legofn

@@ -125,7 +125,9 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(K, angle_rad)
       .LEGOFN_FIELD(K, edge_voxel_m)
       .LEGOFN_FIELD(K, surf_voxel_m)
-      .LEGOFN_FIELD(K, loop_voxel_m);
+      .LEGOFN_FIELD(K, loop_voxel_m)
+      .LEGOFN_FIELD(K, scan_max_edge_points)
+      .LEGOFN_FIELD(K, scan_max_surf_points);
   using M = MappingConfig;
   py::class_<M>(m, "MappingConfig")
       .def(py::init<>())

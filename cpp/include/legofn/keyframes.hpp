@@ -14,6 +14,13 @@ struct KeyframeConfig {
   double edge_voxel_m = 0.2;  ///< edge cloud downsampling (LeGO-LOAM's corner leaf size)
   double surf_voxel_m = 0.4;  ///< planar cloud downsampling (LeGO-LOAM's surface leaf size)
   double loop_voxel_m = 0.4;  ///< segmented cloud kept for loop registration; <= 0: not kept
+  /// Budget of the scan's edge / planar points matched against the sub-map: past it the voxel
+  /// above grows until they fit (<= 0: no cap). Mapping's time is linear in these points, and a
+  /// 64-beam sweep brings ~6x a 16-beam one's (hdl64 town: ~3100 edge, ~7900 planar after the
+  /// voxels; rs16 orchard: ~400, ~1600), so the caps leave 16 beams as they were and give
+  /// denser sensors a coarser, evenly spread selection. The sub-map keeps the voxels above.
+  int scan_max_edge_points = 1500;
+  int scan_max_surf_points = 3000;
 };
 
 /// A scan kept for the map and loop closure. Clouds are downsampled, in the keyframe's LiDAR

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <deque>
+#include <future>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -13,6 +14,7 @@
 #include "legofn/odometry.hpp"
 #include "legofn/pose_graph.hpp"
 #include "legofn/sensor.hpp"
+#include "legofn/submap_window.hpp"
 #include "legofn/types.hpp"
 
 namespace legofn {
@@ -66,6 +68,9 @@ struct RemovedPoints {
 class Pipeline {
  public:
   Pipeline(const SensorModel& sensor, const PipelineConfig& config);
+  // A sub-map build in flight refers to this object.
+  Pipeline(const Pipeline&) = delete;
+  Pipeline& operator=(const Pipeline&) = delete;
 
   FrameResult process(const Scan& scan);
 
@@ -91,6 +96,9 @@ class Pipeline {
   /// Returns true when the graph was re-optimised.
   bool add_keyframe(const ScanFeatures& features, const PointCloud& scan_lidar, int scan_index,
                     double timestamp_s, const Pose& T_world_lidar, FrameResult& result);
+  /// Waits for the sub-map being built for the latest keyframe (if any) and makes it current.
+  /// keyframes_ must not be written before this (the build reads it).
+  void take_submap();
   void record_pose(const Pose& T_world_lidar);
   /// T_world_lidar of an already processed scan from the current keyframe estimates.
   Pose trajectory_pose(int scan_index) const;
@@ -102,6 +110,7 @@ class Pipeline {
   PoseGraph graph_;
   std::vector<Keyframe> keyframes_;
   std::unique_ptr<SubMap> submap_;
+  SubMapWindow submap_window_;  // used by the build task only
   std::vector<LoopEvent> loop_events_;
   DynamicObjectFilter dynamic_filter_;
   /// Range images of the latest keyframes' full scans, oldest first, for the free-space test
@@ -118,7 +127,10 @@ class Pipeline {
   };
   std::vector<Anchor> anchors_;
   Pose T_world_last_odom_ = Pose::Identity();  ///< last scan that went through odometry
-  Pose last_motion_ = Pose::Identity();        ///< refined T_prev_curr of the last matched scan
+  /// The sub-map with the latest keyframe, built while the next scan goes through the front end
+  /// and odometry. Declared last: destroyed (waited for) before what the build reads.
+  std::future<std::unique_ptr<SubMap>> next_submap_;
+  Pose last_motion_ = Pose::Identity();  ///< refined T_prev_curr of the last matched scan
 };
 
 }  // namespace legofn
