@@ -132,6 +132,8 @@ def bench(name: str, data: Path, methods: list[str], work: Path, threads: int | 
         row = {"sequence": name, "method": method, "frames": frames, **m}
         if m["ok"]:
             row["scans_per_s"] = frames / m["wall_s"]
+            # CPU time per scan (all threads): on a shared machine it moves less than wall time.
+            row["cpu_ms_per_scan"] = 10.0 * m["cpu_percent"] * m["wall_s"] / frames
             ate = evaluate_run(out, data / "poses.txt")
             row["ate_rmse_m"], row["ate_std_m"] = ate["rmse"], ate["std"]
             row.update(time_per_scan(out))
@@ -142,10 +144,10 @@ def bench(name: str, data: Path, methods: list[str], work: Path, threads: int | 
 
 def table(rows: list[dict]) -> str:
     head = (
-        "| sequence | method | scans/s | x KISS-ICP | CPU % | peak RSS (MB) | ATE RMSE (m) "
-        "| STD (m) | ms/scan first fifth | last fifth | last/first |"
+        "| sequence | method | scans/s | x KISS-ICP | CPU % | CPU ms/scan | peak RSS (MB) "
+        "| ATE RMSE (m) | STD (m) | ms/scan first fifth | last fifth | last/first |"
     )
-    lines = [head, "|" + "---|" * 11]
+    lines = [head, "|" + "---|" * 12]
     for seq in dict.fromkeys(r["sequence"] for r in rows):
         group = [r for r in rows if r["sequence"] == seq]
         kiss = next((r for r in group if r["method"] == "kiss-icp" and r["ok"]), None)
@@ -161,7 +163,8 @@ def table(rows: list[dict]) -> str:
             )
             lines.append(
                 f"| {seq} | {r['method']} | {r['scans_per_s']:.1f} | {ratio} | "
-                f"{r['cpu_percent']:.0f} | {r['peak_rss_mb']:.0f} | {r['ate_rmse_m']:.3f} | "
+                f"{r['cpu_percent']:.0f} | {r['cpu_ms_per_scan']:.0f} | {r['peak_rss_mb']:.0f} | "
+                f"{r['ate_rmse_m']:.3f} | "
                 f"{r['ate_std_m']:.3f} | {timing} |"
             )
     return "\n".join(lines)
@@ -235,7 +238,11 @@ def main() -> int:
     print("\n".join(verdicts))
     if args.markdown:
         stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
-        machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"
+        load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+        machine = (
+            f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+            f"load average at the end {load}"
+        )
         scans = f"{frames} scans" if frames else "scene2 in full"
         with open(args.markdown, "a") as f:
             f.write(f"\n## Pipeline ({stamp}, {machine}, {scans})\n\n{text}\n\n")
