@@ -7,8 +7,10 @@
 Every method gets the same raw clouds, the same 0.25 m downsampling (timed: each call starts
 from raw points), the same 1 m correspondence gate, 64 iterations at most, the same
 convergence thresholds and 20 neighbours for covariances, and a start perturbed by 0.5 m and
-5 degrees. Each thread count runs in its own process with OMP_NUM_THREADS set, so libraries
-that only read it (Open3D) use the same count. Installs its peers itself: small_gicp and open3d
+5 degrees. Errors are the mean over 4 voxel-grid phases (--phases; both clouds shifted by
+the same fraction of a voxel), the time the median of --repeats unshifted runs. Each thread
+count runs in its own process with OMP_NUM_THREADS set, so libraries that only read it (Open3D)
+use the same count. Installs its peers itself: small_gicp and open3d
 with pip into this interpreter (every installed package held at its version, then `pip check`),
 PCL with apt (libpcl-dev) plus the small program in benchmarks/pcl, built into build/bench-pcl.
 """
@@ -261,7 +263,16 @@ def pcl_runner(exe: Path, kind: str, workdir: Path) -> Callable[..., tuple[np.nd
     return run
 
 
-def measure(threads: int, repeats: int, only: str | None) -> list[dict]:
+def grid_phase_offsets(phases: int) -> list[np.ndarray]:
+    """Shifts of both clouds by fractions of a voxel along a skew diagonal. Which points share a
+    0.25 m voxel depends on where the grid's origin falls; on a weakly constrained pair that
+    alone moved every library's result by 0.4-8 cm, so errors are averaged over grid phases
+    (the same for every method) rather than read off one lucky or unlucky origin."""
+    direction = np.array([1.0, 0.618, 0.382])
+    return [VOXEL_M * (k / phases) * direction for k in range(phases)]
+
+
+def measure(threads: int, repeats: int, only: str | None, phases: int) -> list[dict]:
     """Runs in a child process with OMP_NUM_THREADS = threads; returns one row per run."""
     pairs = {**kitti_pairs(), **av2_pair(), **sim_pairs()}
     # Each pair's start perturbation is seeded by its place in the full list, --pairs or not.
@@ -288,10 +299,19 @@ def measure(threads: int, repeats: int, only: str | None) -> list[dict]:
                 elapsed = time.perf_counter() - start
                 T, elapsed = out if isinstance(out, tuple) else (out, elapsed)
                 times.append(elapsed)
-            t_err, r_err = errors(T, T_true)
+            phase_errors = [errors(T, T_true)]
+            for offset in grid_phase_offsets(phases)[1:]:
+                S = np.eye(4)
+                S[:3, 3] = offset
+                S_inv = np.linalg.inv(S)
+                out = runner(src + offset, tgt + offset, S @ init @ S_inv)
+                T_shifted = out[0] if isinstance(out, tuple) else out
+                phase_errors.append(errors(S_inv @ T_shifted @ S, T_true))
+            t_err, r_err = np.mean(phase_errors, axis=0)
             rows.append({"pair": pair, "method": name, "threads": threads,
                          "time_ms": 1000 * float(np.median(times)),
-                         "t_err_cm": 100 * t_err, "r_err_deg": r_err})  # fmt: skip
+                         "t_err_cm": 100 * t_err, "r_err_deg": r_err,
+                         "t_err_cm_phase0": 100 * phase_errors[0][0]})  # fmt: skip
     shutil.rmtree(tmp)
     return rows
 
@@ -342,6 +362,10 @@ def main() -> None:
     parser.add_argument("--pairs", help="only the pairs whose name contains this (e.g. kitti00)")
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="thread counts")
     parser.add_argument(
+        "--phases", type=int, default=4,
+        help="errors are the mean over this many voxel-grid phases (1: the unshifted clouds only)",
+    )  # fmt: skip
+    parser.add_argument(
         "--sweep", type=int, nargs="*", metavar="SEED",
         help="instead: accuracy and CPU time on KITTI, av2 and 8 orchard pairs per seed "
         "(default seeds 0 1 2), 1 thread, summarised against small_gicp's GICP",
@@ -354,7 +378,7 @@ def main() -> None:
         print(sweep(args.sweep or [0, 1, 2], 8, args.repeats))
         return
     if args.child_threads:
-        print(json.dumps(measure(args.child_threads, args.repeats, args.pairs)))
+        print(json.dumps(measure(args.child_threads, args.repeats, args.pairs, args.phases)))
         return
     ensure_python_peers()
     if ensure_pcl_bench() is None:
@@ -363,7 +387,8 @@ def main() -> None:
     for threads in args.threads:
         env = dict(os.environ, OMP_NUM_THREADS=str(threads))
         cmd = [sys.executable, __file__, "--child-threads", str(threads), "--repeats"]
-        cmd += [str(args.repeats), *(["--pairs", args.pairs] if args.pairs else [])]
+        cmd += [str(args.repeats), "--phases", str(args.phases)]
+        cmd += ["--pairs", args.pairs] if args.pairs else []
         out = subprocess.run(cmd, env=env, capture_output=True, text=True)
         if out.returncode != 0:
             sys.exit(out.stderr)
@@ -380,6 +405,7 @@ def main() -> None:
         else "?"
     )
     print(f"# {platform.node()} {cpu}, {os.cpu_count()} cpus, {when}, load average {load}")
+    print(f"errors: mean over {args.phases} voxel-grid phases; times: unshifted clouds")
     print(table(rows, args.markdown))
     print()
     print(goal_check(rows))
