@@ -122,6 +122,7 @@ odometry:
   convergence_rotation_rad: 1.0e-05
   convergence_translation_m: 1.0e-05
   degeneracy_eigenvalue_min: 1.0
+  edge_degeneracy_eigenvalue_min: 5.0
   huber_threshold_m: 0.1
   max_correspondence_distance_m: 5.0
   max_ground_tilt_rad: 0.35

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <optional>
 
 #include "legofn/error.hpp"
 
@@ -175,12 +176,25 @@ NormalEquations linearise(const Correspondences& c, const Pose& T, const Mapping
   return eq;
 }
 
-/// The update of point_jacobian: R <- exp(w) R, t <- t + v.
+/// The update xi of point_jacobian's parameters that takes `from` to `to`.
+Vec6 update_between(const Pose& from, const Pose& to) {
+  const Eigen::AngleAxisd w(to.linear() * from.linear().transpose());
+  Vec6 xi;
+  xi << w.angle() * w.axis(), to.translation() - from.translation();
+  return xi;
+}
+
+/// The update of point_jacobian: R <- exp(w) R, t <- t + v. R is re-orthonormalised: the
+/// frozen directions of a degenerate sweep keep a constant-velocity prediction built by
+/// composing earlier poses, and without it the rounding error of those products grew
+/// geometrically (rotation matrices 1.7 away from orthonormal after 900 open-field sweeps).
 Pose apply_update(const Vec6& xi, const Pose& T) {
   Pose out = T;
   const double angle = xi.head<3>().norm();
+  const Eigen::Quaterniond q(T.rotation());
+  out.linear() = q.normalized().toRotationMatrix();
   if (angle > 0.0)
-    out.linear() = Eigen::AngleAxisd(angle, xi.head<3>() / angle).toRotationMatrix() * T.linear();
+    out.linear() = Eigen::AngleAxisd(angle, xi.head<3>() / angle).toRotationMatrix() * out.linear();
   out.translation() += xi.tail<3>();
   return out;
 }
@@ -205,7 +219,8 @@ std::unique_ptr<SubMap> SubMap::from_keyframes(const std::vector<Keyframe>& keyf
 
 MappingResult match_scan_to_map(const PointCloud& edge_lidar, const PointCloud& surf_lidar,
                                 const SubMap& submap, const Pose& T_world_lidar_guess,
-                                const MappingConfig& config) {
+                                const MappingConfig& config,
+                                const std::optional<Pose>& T_world_lidar_predicted) {
   if (config.max_iterations < 1) throw InvalidInput("mapping: max_iterations must be >= 1");
   MappingResult result;
   result.T_world_lidar = T_world_lidar_guess;
@@ -215,7 +230,7 @@ MappingResult match_scan_to_map(const PointCloud& edge_lidar, const PointCloud& 
   for (int it = 0; it < config.max_iterations; ++it) {
     if (it == 0 || !matches.still_valid(T, config))
       matches = find_all(edge_lidar, surf_lidar, T, submap, config);
-    const NormalEquations eq = linearise(matches, T, config);
+    NormalEquations eq = linearise(matches, T, config);
     if (eq.num_edge + eq.num_surf < config.min_correspondences) break;
     if (it == 0) {
       // LOAM's degeneracy test (Zhang et al., ICRA 2016): freeze the eigen-directions of the
@@ -230,6 +245,18 @@ MappingResult match_scan_to_map(const PointCloud& edge_lidar, const PointCloud& 
           continue;
         }
         projection += es.eigenvectors().col(i) * es.eigenvectors().col(i).transpose();
+      }
+      // The frozen directions take the motion model's prediction, not odometry's guess: what
+      // the sub-map cannot observe, matching against the previous scan alone (a part of it)
+      // cannot either, and on an open field odometry's estimate there is noise from a few
+      // spurious edges (simulated farm road: 0.0-0.9 m steps for a true 0.15 m).
+      if (result.degenerate && T_world_lidar_predicted) {
+        T = apply_update(
+            (Mat6::Identity() - projection) * update_between(T, *T_world_lidar_predicted), T);
+        result.T_world_lidar = T;
+        matches = find_all(edge_lidar, surf_lidar, T, submap, config);
+        eq = linearise(matches, T, config);
+        if (eq.num_edge + eq.num_surf < config.min_correspondences) break;
       }
     }
     Mat6 A = eq.H;

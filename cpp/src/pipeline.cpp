@@ -105,8 +105,14 @@ FrameResult Pipeline::process(const Scan& scan) {
     return result;
   }
 
-  // 5. Odometry: motion since the previous scan, integrated onto that scan's world pose.
-  const OdometryResult odom = odometry_.update(features);
+  // 5. Odometry: motion since the previous scan, integrated onto that scan's world pose. It
+  // starts from the refined motion of the previous scan (constant velocity), where its own
+  // unobservable directions stay: started from its own previous estimate, one sweep fitted to a
+  // few spurious edges on an open field set a wrong velocity that every later degenerate sweep
+  // kept (simulated farm road: steps of 1.4 m for a true 0.15 m).
+  std::optional<Pose> guess;
+  if (config_.odometry.constant_velocity_prior) guess = last_motion_;
+  const OdometryResult odom = odometry_.update(features, guess);
   result.degenerate = odom.degenerate;
   Pose T_world_lidar = T_world_last_odom_ * odom.T_prev_curr;
   result.times.odometry_ms = ms_since(lap);
@@ -124,7 +130,7 @@ FrameResult Pipeline::process(const Scan& scan) {
     const MappingResult m =
         match_scan_to_map(voxel_downsample(features.edge_less_sharp, mc.keyframes.edge_voxel_m),
                           voxel_downsample(features.planar_less_flat, mc.keyframes.surf_voxel_m),
-                          *submap_, T_world_lidar, mc);
+                          *submap_, T_world_lidar, mc, T_world_last_odom_ * last_motion_);
     T_world_lidar = m.T_world_lidar;
     result.degenerate = result.degenerate || m.degenerate;
   }

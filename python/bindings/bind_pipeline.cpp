@@ -109,6 +109,7 @@ void bind_frontend_configs(py::module_& m) {
       .LEGOFN_FIELD(O, max_ground_tilt_rad)
       .LEGOFN_FIELD(O, huber_threshold_m)
       .LEGOFN_FIELD(O, degeneracy_eigenvalue_min)
+      .LEGOFN_FIELD(O, edge_degeneracy_eigenvalue_min)
       .LEGOFN_FIELD(O, convergence_rotation_rad)
       .LEGOFN_FIELD(O, convergence_translation_m)
       .LEGOFN_FIELD(O, max_rounds)

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "legofn/kdtree.hpp"
@@ -72,9 +73,12 @@ struct MappingResult {
 
 /// Refines T_world_lidar by Levenberg-Marquardt on point-to-line (edge) and point-to-plane
 /// (surf) distances against the sub-map. Correspondences are re-found when an LM step moved the
-/// pose beyond reuse_translation_m or reuse_rotation_rad since they were found.
+/// pose beyond reuse_translation_m or reuse_rotation_rad since they were found. Directions the
+/// degeneracy test freezes keep T_world_lidar_predicted (the constant-velocity prediction) when
+/// given, else the guess.
 MappingResult match_scan_to_map(const PointCloud& edge_lidar, const PointCloud& surf_lidar,
                                 const SubMap& submap, const Pose& T_world_lidar_guess,
-                                const MappingConfig& config);
+                                const MappingConfig& config,
+                                const std::optional<Pose>& T_world_lidar_predicted = std::nullopt);
 
 }  // namespace legofn

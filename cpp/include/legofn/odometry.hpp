@@ -1,6 +1,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 
 #include "legofn/features.hpp"
 #include "legofn/types.hpp"
@@ -31,6 +32,14 @@ struct OdometryConfig {
   /// orchard rows (12-38 flat ground matches, all inside the aisle) it froze roll on 60-80 % of
   /// the sweeps, and freezing at the constant-velocity prior cost accuracy on large steps.
   double degeneracy_eigenvalue_min = 1.0;
+  /// The same test for step 2 (edges: tx, ty, yaw). It must be stricter: in an open field a
+  /// handful of spurious "edges" (grass tufts and bumps the segmentation left off the ground,
+  /// foliage seen at grazing angles) match lines that move with the sensor, and their 1-2
+  /// matches' worth of information on the along-track axis passed the test of 1 and set tx to
+  /// noise (simulated farm road: steps of -1 to +3 m for a true 0.15 m). Measured smallest
+  /// eigenvalues: 16-18 at least in simulated orchard rows (scene1, scene3: 1500 sweeps each),
+  /// 0.6-1.5 on the farm's open road; 5 sits between with a 3x margin on both sides.
+  double edge_degeneracy_eigenvalue_min = 5.0;
   double convergence_rotation_rad = 1e-5;
   double convergence_translation_m = 1e-5;
   /// Rounds of (step 1, step 2); another round runs while a round moved the estimate by more
@@ -62,7 +71,10 @@ class Odometry {
   Odometry& operator=(Odometry&&) noexcept;
 
   /// Two-step LM against the previous scan's features; the first call returns identity.
-  OdometryResult update(const ScanFeatures& features);
+  /// guess: where the LM starts and where unobservable directions stay (default: the previous
+  /// result, constant velocity).
+  OdometryResult update(const ScanFeatures& features,
+                        const std::optional<Pose>& T_prev_curr_guess = std::nullopt);
   const Pose& T_odom_lidar() const { return T_odom_lidar_; }  ///< accumulated
 
  private:
