@@ -140,6 +140,27 @@ TEST(Mapping, CorridorIsDegenerateAndKeepsGuessAlongIt) {
   EXPECT_NEAR(r.T_world_lidar.translation().z(), 0.05, 0.01);
 }
 
+// Given a constant-velocity prediction, the frozen axis takes it instead of the guess (odometry's
+// estimate, noise along an axis the scan cannot observe), and the observable axes are still
+// solved. The prediction is 0.3 m from the guess along x only.
+TEST(Mapping, CorridorKeepsThePredictionAlongIt) {
+  std::mt19937 rng(2);
+  const Scene scene = make_scene(false);
+  const SubMap submap(scene.edge_world, scene.surf_world);
+  Pose T_true = Pose::Identity();
+  T_true.translation() = Vec3(0.0, 0.15, 0.05);
+  Pose guess = Pose::Identity(), predicted = Pose::Identity();
+  guess.translation() = Vec3(0.4, 0.0, 0.0);
+  predicted.translation() = Vec3(0.1, 0.1, 0.0);
+  const MappingResult r = match_scan_to_map({}, observe(scene.surf_world, T_true, rng), submap,
+                                            guess, MappingConfig{}, predicted);
+  ASSERT_TRUE(r.matched);
+  EXPECT_TRUE(r.degenerate);
+  EXPECT_NEAR(r.T_world_lidar.translation().x(), 0.1, 0.02);   // the prediction, not 0.4
+  EXPECT_NEAR(r.T_world_lidar.translation().y(), 0.15, 0.01);  // observed: the truth
+  EXPECT_NEAR(r.T_world_lidar.translation().z(), 0.05, 0.01);
+}
+
 TEST(Mapping, TooFewMatchesKeepsTheGuess) {
   const Scene scene = make_scene(true);
   const SubMap submap(scene.edge_world, scene.surf_world);
