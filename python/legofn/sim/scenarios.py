@@ -109,6 +109,68 @@ def _farm() -> Plan:
 SCENARIOS = {"demo": _demo, "scene1": _scene1, "scene2": _scene2, "scene3": _scene3, "farm": _farm}
 
 
+# Cut-down scenes for CI (issue 6): each keeps its full scene's block layout, driving style
+# (speed, weave, stops, headland turns) and loops, with shorter rows so that a run of every
+# few sweeps is a couple of hundred scans.
+
+
+def _scene1_short() -> Plan:
+    """scene1 with 20 m rows: out in aisle 2, back in aisle 4 (one row skipped in each headland
+    turn, slow), and into aisle 2 again: one loop at the end."""
+    b = Block(6, 20.0)
+    path = join(
+        [
+            b.aisle(2, True, x_from=1.0),
+            b.headland_turn(2, 4, True, 4.0),
+            b.aisle(4, False),
+            b.headland_turn(4, 2, False, 4.0),
+            b.aisle(2, True, x_to=12.0),
+        ]
+    )
+    return Plan([b], path, 0.82)
+
+
+def _scene3_short() -> Plan:
+    """scene3 with 14 m rows: the same two-aisle lap twice, weaving, with stops: several loops."""
+    b = Block(5, 14.0)
+    lap = [
+        b.aisle(2, True),
+        b.headland_turn(2, 3, True),
+        b.aisle(3, False),
+        b.headland_turn(3, 2, False),
+    ]
+    path = join([*lap, *lap, b.aisle(2, True, x_to=8.0)])
+    stops = [(s, d) for s, d in zip(np.arange(15.0, 100.0, 30.0), [3.0, 4.0, 2.0], strict=False)]
+    return Plan([b], path, 1.3, weave_m=0.15, stops=stops, people=3)
+
+
+def _farm_short() -> Plan:
+    """The farm's character on two 14 m blocks: a north block reached from the south one by the
+    west headland road, and back down the same road into the first aisle (loops in the road and
+    in the aisle). The farm's open 150 m field crossing is left out (see issue 6)."""
+    a = Block(4, 14.0, origin_xy=(0.0, 0.0))
+    b = Block(4, 14.0, origin_xy=(0.0, 24.0), bend_m=1.0)
+    ya = lambda k: (k - 0.5) * 4.5  # noqa: E731
+    road_x = -6.0
+    path = join(
+        [
+            a.aisle(2, True, x_from=2.0),
+            a.headland_turn(2, 3, True),
+            a.aisle(3, False),
+            np.array([[road_x, ya(3)], [road_x, 24.0 + ya(1)]]),
+            b.serpentine([1, 2]),
+            np.array([[road_x, 24.0 + ya(2)], [road_x, ya(2)]]),
+            a.aisle(2, True, x_to=10.0),
+        ]
+    )
+    return Plan([a, b], path, 1.5, people=2, structures=6)
+
+
+SCENARIOS.update(
+    {"scene1-short": _scene1_short, "scene3-short": _scene3_short, "farm-short": _farm_short}
+)
+
+
 def orchard_scene(
     rng: np.random.Generator,
     plan: Plan,
