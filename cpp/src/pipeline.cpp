@@ -113,8 +113,19 @@ FrameResult Pipeline::process(const Scan& scan) {
 
   // De-skew for the map: the sweep's own motion (constant velocity over one sweep) moves every
   // point to the sweep-start pose before scan-to-map matching and before it enters the map.
+  // The odometry spans the time since the previous matched scan, which is several sweeps when
+  // scans were skipped (a --stride cut, dropped frames): one sweep's share of it is the motion
+  // during this sweep (used as is, it over-corrects by the skipped sweeps: loop registrations
+  // of 5th-sweep cuts were off by up to 0.16 rad in yaw).
+  const double period_s = frontend_.sensor().scan_period_s;
+  const double since_prev_s =
+      last_odom_timestamp_s_ ? scan.timestamp - *last_odom_timestamp_s_ : period_s;
+  last_odom_timestamp_s_ = scan.timestamp;
+  const Pose T_sweep_motion = since_prev_s > 1.5 * period_s
+                                  ? interpolate_motion(odom.T_prev_curr, period_s / since_prev_s)
+                                  : odom.T_prev_curr;
   if (config_.frontend.deskew && !scan.time.empty()) {
-    features = frontend_.extract(scan, segmented, odom.T_prev_curr);
+    features = frontend_.extract(scan, segmented, T_sweep_motion);
     result.times.features_ms += ms_since(lap);
   }
 
@@ -141,7 +152,7 @@ FrameResult Pipeline::process(const Scan& scan) {
     if (config_.dynamic_removal.enabled)
       scan_lidar =
           config_.frontend.deskew && scan.time.size() == scan.points.size()
-              ? deskew(scan.points, scan.time, odom.T_prev_curr, frontend_.sensor().scan_period_s)
+              ? deskew(scan.points, scan.time, T_sweep_motion, frontend_.sensor().scan_period_s)
               : scan.points;
     result.loop_closed =
         add_keyframe(features, scan_lidar, scan_index, scan.timestamp, T_world_lidar, result);

@@ -117,8 +117,9 @@ class Pipeline {
     Pose T_keyframe_lidar = Pose::Identity();
   };
   std::vector<Anchor> anchors_;
-  Pose T_world_last_odom_ = Pose::Identity();  ///< last scan that went through odometry
-  Pose last_motion_ = Pose::Identity();        ///< refined T_prev_curr of the last matched scan
+  Pose T_world_last_odom_ = Pose::Identity();    ///< last scan that went through odometry
+  Pose last_motion_ = Pose::Identity();          ///< refined T_prev_curr of the last matched scan
+  std::optional<double> last_odom_timestamp_s_;  ///< of the last scan that went through odometry
 };
 
 }  // namespace legofn
