@@ -38,15 +38,19 @@ frontend:
 
 # Stage 7 (dynamic_removal.hpp, paper step 2): a keyframe cluster is dynamic when few of its
 # points have support in the loop clouds of the latest submap_keyframes keyframes and many lie
-# where one of the free_space_keyframes latest keyframes' full scans saw through; it is removed (with the edge/planar features within
-# feature_radius_m) from what enters the map and loop registration.
+# where one of the free_space_keyframes latest keyframes' full scans saw through (a longer
+# return, or within no_return_max_range_m no return in the pixel and no_return_window_columns
+# neighbours each side); it is removed (with the edge/planar features within feature_radius_m)
+# from what enters the map and loop registration.
 dynamic_removal:
   enabled: true
   feature_radius_m: 0.3
-  free_space_keyframes: 3
+  free_space_keyframes: 6
   max_support_ratio: 0.3
   min_cluster_points: 10
   min_free_ratio: 0.5
+  no_return_max_range_m: 40.0
+  no_return_window_columns: 1
   see_through_margin_m: 0.6
   submap_keyframes: 10
   support_radius_m: 0.3

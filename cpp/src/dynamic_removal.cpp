@@ -54,9 +54,28 @@ double RangeLookup::range_along(const Vec3& p) const {
   return range_[static_cast<std::size_t>(row) * columns_ + col];
 }
 
+bool RangeLookup::seen_through(const Vec3& p, double margin_m, int window_columns,
+                               double max_no_return_m) const {
+  int row, col;
+  if (!pixel(p, row, col)) return false;
+  const double beyond_m = p.norm() + margin_m;
+  const float* ranges = &range_[static_cast<std::size_t>(row) * columns_];
+  if (ranges[col] >= 0.0f) return ranges[col] > beyond_m;
+  if (p.norm() > max_no_return_m) return false;
+  for (int dc = -window_columns; dc <= window_columns; ++dc) {
+    const float r = ranges[(col + dc + columns_) % columns_];
+    if (r >= 0.0f && r <= beyond_m) return false;
+  }
+  return true;
+}
+
 DynamicObjectFilter::DynamicObjectFilter(const SensorModel& sensor,
                                          const DynamicRemovalConfig& config)
-    : sensor_(sensor), config_(config) {}
+    : sensor_(sensor), config_(config) {
+  if (config_.no_return_window_columns < 0 || config_.no_return_max_range_m < 0.0)
+    throw InvalidInput(
+        "dynamic removal: no_return_window_columns and no_return_max_range_m must be >= 0");
+}
 
 std::vector<bool> DynamicObjectFilter::find_dynamic(
     const PointCloud& points_lidar, const std::vector<int>& labels, const Pose& T_world_lidar,
@@ -88,9 +107,9 @@ std::vector<bool> DynamicObjectFilter::find_dynamic(
       }
     }
     for (std::size_t k = 0; k < previous.size(); ++k) {
-      const Vec3 pp = T_previous_lidar[k] * points_lidar[i];
-      const double seen = previous[k].ranges.range_along(pp);
-      if (seen > 0.0 && seen > pp.norm() + config_.see_through_margin_m) {
+      if (previous[k].ranges.seen_through(
+              T_previous_lidar[k] * points_lidar[i], config_.see_through_margin_m,
+              config_.no_return_window_columns, config_.no_return_max_range_m)) {
         ++v.seen_through;
         break;
       }

@@ -66,15 +66,16 @@ void scan(const std::vector<Box>& boxes, PointCloud& pts, std::vector<int>& labe
 
 }  // namespace
 
-TEST(DynamicRemoval, MovingPersonRemovedStaticAndNewObjectsKept) {
+TEST(DynamicRemoval, MovingPeopleRemovedStaticObjectsKept) {
   const Box wall{Vec3(10, -3, -1), Vec3(10.5, 3, 2), 1};
   const Box pole{Vec3(5, 3, -1), Vec3(5.4, 3.4, 2), 2};
   const Box person{Vec3(5, -0.3, -1), Vec3(5.4, 0.3, 0.8), 3};  // only in the current scan
-  const Box shed{Vec3(5, 4.5, -1), Vec3(6, 6, 1), 4};  // new, where the previous scan saw nothing
+  // Only in the current scan too, where the previous beams found nothing (no wall behind).
+  const Box person_in_open{Vec3(5, -6.3, -1), Vec3(5.4, -5.7, 0.8), 4};
   PointCloud prev, cur;
   std::vector<int> prev_labels, cur_labels;
   scan({wall, pole}, prev, prev_labels);
-  scan({wall, pole, person, shed}, cur, cur_labels);
+  scan({wall, pole, person, person_in_open}, cur, cur_labels);
 
   const legofn::KdTree submap(prev);  // world = both LiDAR frames here
   legofn::DynamicObjectFilter filter(sensor16(), {});
@@ -87,10 +88,66 @@ TEST(DynamicRemoval, MovingPersonRemovedStaticAndNewObjectsKept) {
   }
   ASSERT_GT(total[3], 10);
   ASSERT_GT(total[4], 10);
-  EXPECT_EQ(removed[3], total[3]);  // the person
+  EXPECT_EQ(removed[3], total[3]);  // the person in front of the wall
+  EXPECT_EQ(removed[4], total[4]);  // the person in the open
   EXPECT_EQ(removed[1], 0);         // wall
   EXPECT_EQ(removed[2], 0);         // pole
-  EXPECT_EQ(removed[4], 0);         // newly seen shed
+}
+
+TEST(DynamicRemoval, NewlySeenObjectThatWasHiddenIsKept) {
+  // The previous keyframe, 8 m to the left, had a tank between it and the shed: the shed is new
+  // in the current view (no support) but was never seen through, so it stays.
+  const Box tank{Vec3(2, 5.5, -1), Vec3(3, 7.5, 2), 1};
+  const Box shed{Vec3(5, 4.5, -1), Vec3(6, 6, 1), 2};
+  const Vec3 prev_position(0, 8, 0);
+  const auto shifted = [&](Box b) {
+    b.lo -= prev_position;
+    b.hi -= prev_position;
+    return b;
+  };
+  PointCloud prev_lidar, cur;
+  std::vector<int> prev_labels, cur_labels;
+  scan({shifted(tank), shifted(shed)}, prev_lidar, prev_labels);
+  scan({tank, shed}, cur, cur_labels);
+  int prev_shed = 0;
+  for (int l : prev_labels) prev_shed += l == 2;
+  ASSERT_EQ(prev_shed, 0);  // hidden behind the tank
+
+  Pose T_world_prev = Pose::Identity();
+  T_world_prev.translation() = prev_position;
+  PointCloud prev_world;
+  for (const Vec3& p : prev_lidar) prev_world.push_back(T_world_prev * p);
+  const legofn::KdTree submap(prev_world);
+  legofn::DynamicObjectFilter filter(sensor16(), {});
+  const auto dyn =
+      filter.find_dynamic(cur, cur_labels, Pose::Identity(), &submap,
+                          {{legofn::RangeLookup(sensor16(), prev_lidar), T_world_prev}});
+  int shed_points = 0;
+  for (std::size_t i = 0; i < cur.size(); ++i) {
+    shed_points += cur_labels[i] == 2;
+    EXPECT_FALSE(dyn[i]) << "label " << cur_labels[i];
+  }
+  ASSERT_GT(shed_points, 10);
+}
+
+TEST(DynamicRemoval, NoReturnIsFreeOnlyWithoutNeighbouringReturns) {
+  const legofn::SensorModel s = sensor16();
+  const double el = 1.0 * M_PI / 180.0;  // a beam of sensor16
+  const auto at = [&](int column, double range_m) {
+    const double az = -M_PI + (column + 0.5) * 2.0 * M_PI / s.columns;
+    return Vec3(range_m * std::cos(el) * std::cos(az), range_m * std::cos(el) * std::sin(az),
+                range_m * std::sin(el));
+  };
+  // Porous crown: beams 99 and 101 hit it at 5 m, beam 100 passed through to the sky.
+  const legofn::RangeLookup speckle(s, {at(99, 5.0), at(101, 5.0)});
+  EXPECT_FALSE(speckle.seen_through(at(100, 5.0), 0.6, 1, 40.0));
+  EXPECT_TRUE(speckle.seen_through(at(100, 5.0), 0.6, 0, 40.0));  // the pixel alone is empty
+  // Neighbours far behind (returns beyond the point) do not block: the gap is real.
+  const legofn::RangeLookup gap(s, {at(99, 20.0), at(101, 20.0)});
+  EXPECT_TRUE(gap.seen_through(at(100, 5.0), 0.6, 1, 40.0));
+  EXPECT_FALSE(gap.seen_through(at(100, 5.0), 0.6, 1, 4.0));   // beyond the no-return range
+  EXPECT_TRUE(gap.seen_through(at(99, 5.0), 0.6, 1, 4.0));     // a longer return counts anyway
+  EXPECT_FALSE(gap.seen_through(at(99, 19.8), 0.6, 1, 40.0));  // the return is at the point
 }
 
 TEST(DynamicRemoval, DisabledOrNoPreviousRemovesNothing) {

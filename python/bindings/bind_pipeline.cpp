@@ -184,6 +184,8 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(D, see_through_margin_m)
       .LEGOFN_FIELD(D, min_free_ratio)
       .LEGOFN_FIELD(D, free_space_keyframes)
+      .LEGOFN_FIELD(D, no_return_window_columns)
+      .LEGOFN_FIELD(D, no_return_max_range_m)
       .LEGOFN_FIELD(D, min_cluster_points)
       .LEGOFN_FIELD(D, submap_keyframes)
       .LEGOFN_FIELD(D, feature_radius_m);

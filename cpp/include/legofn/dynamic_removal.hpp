@@ -14,7 +14,9 @@ namespace legofn {
 ///  - support: few of its points have a sub-map point within support_radius_m (KD-tree radius
 ///    search, as the paper describes), i.e. nothing static was seen there before;
 ///  - free space: many of its points lie where an earlier keyframe's beams passed through
-///    (that scan measured a longer range along the same ray), i.e. the space was empty then.
+///    (that scan measured a longer range along the same ray, or, within no_return_max_range_m,
+///    no return at all in that pixel and its no_return_window_columns neighbours on each side),
+///    i.e. the space was empty then.
 /// Requiring both keeps newly seen static objects (no support, but never seen through). In an
 /// orchard the tree rows occlude most of a neighbouring aisle from any one viewpoint, so the
 /// free-space test looks through the range images of several earlier keyframes (a gap between
@@ -26,7 +28,17 @@ struct DynamicRemovalConfig {
   double see_through_margin_m = 0.6;  ///< previous range must exceed ours by this much
   double min_free_ratio = 0.5;        ///< dynamic only if at least this share was seen through
   /// Free space: the full (de-skewed) scans of this many latest keyframes are looked through.
-  int free_space_keyframes = 3;
+  /// 6 (about 6 m of driving): a moving person seen through a gap in a tree row is seen
+  /// through by one of them more often; more views also see through porous crowns by chance.
+  int free_space_keyframes = 6;
+  /// A beam with no return passed through: it is free space too. People in orchard aisles are
+  /// mostly hit by beams at or above the horizon, which behind them reach the sky, so a
+  /// longer-range return alone found a tenth of the moving points (simulated demo orchard).
+  /// A porous crown also lets single beams through, so the pixel's neighbours in the same row
+  /// must have no return or a longer one as well (speckle, not a gap); and only up to
+  /// no_return_max_range_m, where a surface returns reliably (dark targets drop out far away).
+  int no_return_window_columns = 1;
+  double no_return_max_range_m = 40.0;
   int min_cluster_points = 10;  ///< smaller clusters are left to the segmentation
   /// Pipeline use: the support sub-map is the loop clouds of this many latest keyframes.
   int submap_keyframes = 10;
@@ -41,6 +53,11 @@ class RangeLookup {
   RangeLookup(const SensorModel& sensor, const PointCloud& points_lidar);
   /// Measured range along the ray through p (LiDAR frame), or a negative value for no return.
   double range_along(const Vec3& p) const;
+  /// Whether this scan's beams passed through p: the pixel's return is more than margin_m
+  /// beyond p, or (p within max_no_return_m) the pixel and window_columns columns on each side
+  /// have no return or one beyond p + margin_m. False outside the field of view.
+  bool seen_through(const Vec3& p, double margin_m, int window_columns,
+                    double max_no_return_m) const;
 
  private:
   bool pixel(const Vec3& p, int& row, int& col) const;
