@@ -63,12 +63,16 @@ dynamic_removal:
 # min_inlier_ratio, min_overlap_ratio (share within overlap_distance_m), when the registered
 # scans are at most max_loop_distance_m apart (a revisit, not the next aisle), and when it moves
 # the estimate by at most agreement_allowance_m + agreement_drift_ratio * distance travelled.
+# Loop factors carry the registration's Hessian, scaled down so that no direction is more certain
+# than information_min_sigma_translation_m / information_min_sigma_rotation_rad.
 loop:
   agreement_allowance_m: 1.0
   agreement_drift_ratio: 0.05
   candidates: distance
   descriptor_max_distance: 0.3
   fitness_gate_m2: 0.3
+  information_min_sigma_rotation_rad: 0.005
+  information_min_sigma_translation_m: 0.05
   max_correspondence_distance_m: 2.0
   max_iterations: 64
   max_loop_distance_m: 3.0

@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cstdio>
 
+#include <Eigen/Eigenvalues>
+
 #include "legofn/error.hpp"
 #include "legofn/kdtree.hpp"
 #include "legofn/loop_detection.hpp"
@@ -77,6 +79,17 @@ LoopConstraint LoopCloser::constraint(const registration::RegistrationResult& r,
   c.T_match_query = r.T_target_source;
   if (config_.use_registration_information && positive_definite(r.information)) {
     c.information = r.information;
+    // Largest eigenvalue of each block = information of its most certain direction.
+    const auto most_certain = [&](int block) {
+      const Eigen::SelfAdjointEigenSolver<Mat3> eig(r.information.block<3, 3>(block, block));
+      return eig.eigenvalues().maxCoeff();
+    };
+    double scale = 1.0;
+    const double sr = config_.information_min_sigma_rotation_rad;
+    const double st = config_.information_min_sigma_translation_m;
+    if (sr > 0.0) scale = std::min(scale, 1.0 / (sr * sr * most_certain(0)));
+    if (st > 0.0) scale = std::min(scale, 1.0 / (st * st * most_certain(3)));
+    c.information *= scale;
   } else {
     // LeGO-LOAM's loop noise: the fitness score as the variance of every component.
     c.information = Mat6::Identity() / std::max(r.fitness, 1e-4);
@@ -93,6 +106,9 @@ LoopCloser::LoopCloser(const LoopConfig& config, RegisterFn register_fn)
       config_.candidates != "both")
     throw InvalidInput("loop closure: unknown candidates '" + config_.candidates +
                        "' (distance, descriptor, both)");
+  if (config_.information_min_sigma_translation_m < 0.0 ||
+      config_.information_min_sigma_rotation_rad < 0.0)
+    throw InvalidInput("loop closure: information_min_sigma_* must be >= 0");
   if (config_.agreement_allowance_m < 0.0 || config_.agreement_drift_ratio < 0.0)
     throw InvalidInput(
         "loop closure: agreement_allowance_m and agreement_drift_ratio must be >= 0");

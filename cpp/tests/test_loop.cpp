@@ -236,5 +236,59 @@ TEST(LoopCloser, DescriptorFindsTheRevisitUnderDriftBeyondTheRadius) {
   }
 }
 
+TEST(LoopCloser, OverconfidentRegistrationInformationIsScaledToTheSigmaFloor) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-30.0, 30.0);
+  World w;
+  for (int i = 0; i < 400; ++i) w.points.push_back(Vec3(u(rng), u(rng), 0.1 * u(rng)));
+  for (const auto& kf : circle_keyframes(8.0, 55)) w.truth.push_back(kf.T_world_lidar);
+  const auto kfs = observed_keyframes(w);
+  const int query = static_cast<int>(kfs.size()) - 1;
+  const auto match = find_loop_candidate(kfs, query, 7.0, 30.0);
+  ASSERT_TRUE(match.has_value());
+  const Pose T_true = w.truth[*match].inverse() * w.truth[query];
+  // A point-to-plane Hessian: sharp across (x) and in yaw, weak along the aisle (y).
+  Mat6 hessian = Mat6::Zero();
+  hessian.diagonal() << 4e6, 4e6, 1e8, 4e5, 4e2, 1e5;
+  Mat6 information = hessian;
+  RegisterFn oracle = [&](const PointCloud& src, const PointCloud& tgt,
+                          const registration::RegistrationOptions&) {
+    registration::RegistrationResult r;
+    r.converged = true;
+    r.T_target_source = T_true;
+    r.fitness = mean_sq_nn(src, tgt, T_true);
+    r.num_inliers = src.size();
+    r.information = information;
+    return r;
+  };
+  LoopConfig config;
+  config.target_voxel_m = 0.0;
+  const auto closed = [&] {
+    LoopCloser closer(config, oracle);
+    const auto attempts = closer.try_close(kfs, query);
+    EXPECT_EQ(attempts.size(), 1u);
+    EXPECT_TRUE(attempts.front().constraint.has_value()) << attempts.front().event.reason;
+    return attempts.front().constraint->information;
+  };
+  // Scaled as a whole, so that the most certain direction (yaw, 1e8) has the rotation floor.
+  const double sr = config.information_min_sigma_rotation_rad;
+  Mat6 got = closed();
+  EXPECT_NEAR(got(2, 2), 1.0 / (sr * sr), 1e-6 / (sr * sr));
+  EXPECT_NEAR(got(4, 4) / got(3, 3), 1e-3, 1e-12);  // the shape is kept
+  // Translation limits when it is the more certain block.
+  information.diagonal() << 1e3, 1e3, 1e3, 1e7, 1e4, 4e6;
+  const double st = config.information_min_sigma_translation_m;
+  got = closed();
+  EXPECT_NEAR(got(3, 3), 1.0 / (st * st), 1e-6 / (st * st));
+  // Already below the floors: used as is; floors of 0: the raw Hessian.
+  information = Mat6::Identity() * 10.0;
+  EXPECT_TRUE(closed().isApprox(information));
+  config.information_min_sigma_rotation_rad = config.information_min_sigma_translation_m = 0.0;
+  information = hessian;
+  EXPECT_TRUE(closed().isApprox(hessian));
+  config.information_min_sigma_rotation_rad = -1.0;
+  EXPECT_THROW(LoopCloser(config, oracle), InvalidInput);
+}
+
 }  // namespace
 }  // namespace legofn

@@ -173,6 +173,8 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(L, max_correspondence_distance_m)
       .LEGOFN_FIELD(L, max_iterations)
       .LEGOFN_FIELD(L, use_registration_information)
+      .LEGOFN_FIELD(L, information_min_sigma_translation_m)
+      .LEGOFN_FIELD(L, information_min_sigma_rotation_rad)
       .LEGOFN_FIELD(L, agreement_allowance_m)
       .LEGOFN_FIELD(L, agreement_drift_ratio);
   using D = DynamicRemovalConfig;

@@ -44,6 +44,14 @@ struct LoopConfig {
   /// Loop factor information: the registration's Hessian when true (and positive definite),
   /// else isotropic with the fitness as variance, as LeGO-LOAM does.
   bool use_registration_information = true;
+  /// The Hessian counts every point as an independent measurement, so from thousands of points
+  /// it claims sub-millimetre and sub-milliradian precision, while registered loop poses are
+  /// off the truth by centimetres (measured on the simulated cuts: 0.02-0.09 m, 0.005-0.02 rad;
+  /// correlated errors: canopy sway, downsampling, the drifted target). Such a loop bends the
+  /// odometry chain to its own error. The Hessian is scaled down (its shape kept, e.g. weak
+  /// along an aisle) until no direction is more certain than these sigmas; 0 leaves it as is.
+  double information_min_sigma_translation_m = 0.05;
+  double information_min_sigma_rotation_rad = 0.005;
   /// Agreement with odometry: a loop may move the query's estimate by at most
   /// agreement_allowance_m + agreement_drift_ratio * (distance travelled from match to query),
   /// the drift odometry can have accumulated; a larger correction is a wrong registration. In
