@@ -45,7 +45,7 @@ frontend:
 dynamic_removal:
   enabled: true
   feature_radius_m: 0.3
-  free_space_keyframes: 6
+  free_space_keyframes: 10
   max_support_ratio: 0.3
   min_cluster_points: 10
   min_free_ratio: 0.5

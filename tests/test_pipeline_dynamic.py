@@ -50,13 +50,16 @@ def test_removed_points_are_the_moving_people(demo_run):
     assert sum(len(pts) for _, pts in removed) == p.stats()["dynamic_points_removed"] > 0
     assert {i for i, _ in removed} <= set(p.keyframe_scans())
     scores = dynamic_removal_scores(p, seq.labels, seq.scans)
-    # Measured (seed 0, 150 frames): precision 0.93, recall 0.05, static share 2e-5 (80 frames:
-    # recall 0.19, 0.08 with the previous keyframe alone). Recall is bounded by occlusion: the
-    # people walk in aisles beyond a tree row and are seen through gaps the earlier keyframes'
-    # beams mostly hit, so the free-space test has no evidence; seeds 1 and 2 remove nothing.
-    assert scores["precision"] > 0.85, scores
-    assert scores["recall"] > 0.03, scores
-    assert scores["static_removed_share"] < 1e-3, scores
+    # Measured (150 frames; seeds 0 / 1 / 2): precision 0.81 / 0.81 / 0.75, recall 0.49 / 0.33 /
+    # 0.41, static share 8e-5 / 8e-5 / 1e-4 (before the no-return free-space test and 10 views:
+    # 0.93, 0.05, 2e-5 on seed 0; seeds 1 and 2 removed nearly nothing). Recall is still bounded
+    # by occlusion and segmentation: people beyond a tree row are seen through gaps, some only
+    # in clusters too small to be kept. Bounds: the lowest of the three seeds with a margin.
+    # Precision counts removed points near no labelled input point (de-skewed vs raw) as wrong,
+    # so it sits below 1 - static share.
+    assert scores["precision"] > 0.65, scores
+    assert scores["recall"] > 0.25, scores
+    assert scores["static_removed_share"] < 5e-4, scores
     assert scores["removed_points"] == p.stats()["dynamic_points_removed"]
     # Only keyframe scans are read: a dict of those gives the same scores.
     kf = p.keyframe_scans()
@@ -73,10 +76,12 @@ def test_the_map_keeps_fewer_trails_of_people_and_vehicles(demo_run):
     trail = points_in_swept_boxes(with_removal.map(), seq.boxes, kf)
     trail_without = points_in_swept_boxes(without.map(), seq.boxes, kf)
     assert trail_without > 20, "the scene has no moving objects in view"
-    # Measured (seed 0): 260 of 287 points stay (recall is occlusion-limited, see above).
-    assert trail <= 0.95 * trail_without, (trail, trail_without)
-    # The static map is the same: removal only takes out what moved.
-    assert len(with_removal.map()) >= 0.99 * len(without.map())
+    # Measured (seeds 0 / 1 / 2): 52 of 333, 180 of 413, 47 of 341 points stay (before: 260 of
+    # 287 on seed 0); the bound holds on all three with a margin.
+    assert trail <= 0.5 * trail_without, (trail, trail_without)
+    # The static map is the same: removal only takes out what moved. Measured: 1.6 / 1.3 / 1.8 %
+    # fewer map voxels, the trails and the features within feature_radius_m of removed points.
+    assert len(with_removal.map()) >= 0.97 * len(without.map())
 
 
 def test_scores_check_their_input(demo_run):

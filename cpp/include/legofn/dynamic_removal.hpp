@@ -28,9 +28,11 @@ struct DynamicRemovalConfig {
   double see_through_margin_m = 0.6;  ///< previous range must exceed ours by this much
   double min_free_ratio = 0.5;        ///< dynamic only if at least this share was seen through
   /// Free space: the full (de-skewed) scans of this many latest keyframes are looked through.
-  /// 6 (about 6 m of driving): a moving person seen through a gap in a tree row is seen
-  /// through by one of them more often; more views also see through porous crowns by chance.
-  int free_space_keyframes = 6;
+  /// 10 (about 10 m of driving): a person beyond a tree row is seen through a gap by one of
+  /// them far more often (demo orchard, seed 2: recall 0.06 with 6, 0.41 with 10; seeds 0 and 1
+  /// unchanged), while the static share removed stays at 1e-4 (porous crowns seen through by
+  /// chance are kept by the support test and the no-return neighbourhood).
+  int free_space_keyframes = 10;
   /// A beam with no return passed through: it is free space too. People in orchard aisles are
   /// mostly hit by beams at or above the horizon, which behind them reach the sky, so a
   /// longer-range return alone found a tenth of the moving points (simulated demo orchard).
