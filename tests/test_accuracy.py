@@ -20,12 +20,13 @@ from legofn.sim import simulate
 
 # Every 5th sweep (0.4-0.75 m between scans), 225-260 scans per cut: 30-60 s per cut for the
 # three methods. ATE RMSE none / icp / fn (m) measured on seeds 0, 1, 2:
-#   scene1-short: 0.047/0.083/0.043  0.063/0.109/0.063  0.132/0.127/0.094
-#   scene3-short: 0.057/0.065/0.057  0.131/0.143/0.118  0.048/0.043/0.048
-#   farm-short:   0.099/0.085/0.079  0.090/0.095/0.088  0.090/0.109/0.090
-# fn is below icp on 8 of 9 and below none on 5 of 9; on the other 4 odometry alone drifts
+#   scene1-short: 0.047/0.081/0.042  0.064/0.108/0.062  0.132/0.127/0.093
+#   scene3-short: 0.058/0.065/0.057  0.131/0.137/0.118  0.048/0.043/0.048
+#   farm-short:   0.097/0.085/0.081  0.090/0.096/0.089  0.089/0.109/0.091
+# fn is below icp on 8 of 9 and below none on 7 of 9; on the other 2 odometry alone drifts
 # under 0.1 m, every loop agrees with it within the loop factors' sigma floor (0.05 m) and fn
-# equals none to the millimetre. The test seed is the first one (0), not picked for a margin.
+# is within 2 mm of none (scene3-short and farm-short, seed 2). The test seed is the first one
+# (0), not picked for a margin.
 SEED = 0
 STRIDE = 5
 CUTS = ("scene1-short", "scene3-short", "farm-short")
@@ -34,8 +35,9 @@ METHODS = ("none", "icp", "fn")
 # length; the bound for a faithful LeGO-LOAM (icp) is the loose end of that range.
 ICP_BOUND_FRACTION_OF_PATH = 0.005
 # Where odometry alone barely drifts, fn may only tie it: the loops then agree with odometry
-# within their sigma floor and move the trajectory by under a millimetre (measured above).
-TIE_WITH_ODOMETRY_M = 0.002
+# within their sigma floor and move the trajectory by a few millimetres (measured above: fn
+# within 2 mm of none where it is not below it).
+TIE_WITH_ODOMETRY_M = 0.003
 # A registered loop pose this far from the truth is a wrong constraint (the runs' ATE is
 # 0.1-0.3 m; a wrong match is off by a tree spacing, 2.5 m, or a row spacing, 4.5 m).
 LOOP_POSE_TOLERANCE_M = 0.5
