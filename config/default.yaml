@@ -38,15 +38,19 @@ frontend:
 
 # Stage 7 (dynamic_removal.hpp, paper step 2): a keyframe cluster is dynamic when few of its
 # points have support in the loop clouds of the latest submap_keyframes keyframes and many lie
-# where one of the free_space_keyframes latest keyframes' full scans saw through; it is removed (with the edge/planar features within
-# feature_radius_m) from what enters the map and loop registration.
+# where one of the free_space_keyframes latest keyframes' full scans saw through (a longer
+# return, or within no_return_max_range_m no return in the pixel and no_return_window_columns
+# neighbours each side); it is removed (with the edge/planar features within feature_radius_m)
+# from what enters the map and loop registration.
 dynamic_removal:
   enabled: true
   feature_radius_m: 0.3
-  free_space_keyframes: 3
+  free_space_keyframes: 10
   max_support_ratio: 0.3
   min_cluster_points: 10
   min_free_ratio: 0.5
+  no_return_max_range_m: 40.0
+  no_return_window_columns: 1
   see_through_margin_m: 0.6
   submap_keyframes: 10
   support_radius_m: 0.3
@@ -59,12 +63,16 @@ dynamic_removal:
 # min_inlier_ratio, min_overlap_ratio (share within overlap_distance_m), when the registered
 # scans are at most max_loop_distance_m apart (a revisit, not the next aisle), and when it moves
 # the estimate by at most agreement_allowance_m + agreement_drift_ratio * distance travelled.
+# Loop factors carry the registration's Hessian, scaled down so that no direction is more certain
+# than information_min_sigma_translation_m / information_min_sigma_rotation_rad.
 loop:
   agreement_allowance_m: 1.0
   agreement_drift_ratio: 0.05
   candidates: distance
   descriptor_max_distance: 0.3
   fitness_gate_m2: 0.3
+  information_min_sigma_rotation_rad: 0.005
+  information_min_sigma_translation_m: 0.05
   max_correspondence_distance_m: 2.0
   max_iterations: 64
   max_loop_distance_m: 3.0

@@ -176,6 +176,8 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(L, max_correspondence_distance_m)
       .LEGOFN_FIELD(L, max_iterations)
       .LEGOFN_FIELD(L, use_registration_information)
+      .LEGOFN_FIELD(L, information_min_sigma_translation_m)
+      .LEGOFN_FIELD(L, information_min_sigma_rotation_rad)
       .LEGOFN_FIELD(L, agreement_allowance_m)
       .LEGOFN_FIELD(L, agreement_drift_ratio);
   using D = DynamicRemovalConfig;
@@ -187,6 +189,8 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(D, see_through_margin_m)
       .LEGOFN_FIELD(D, min_free_ratio)
       .LEGOFN_FIELD(D, free_space_keyframes)
+      .LEGOFN_FIELD(D, no_return_window_columns)
+      .LEGOFN_FIELD(D, no_return_max_range_m)
       .LEGOFN_FIELD(D, min_cluster_points)
       .LEGOFN_FIELD(D, submap_keyframes)
       .LEGOFN_FIELD(D, feature_radius_m);

@@ -126,11 +126,12 @@ class Pipeline {
     Pose T_keyframe_lidar = Pose::Identity();
   };
   std::vector<Anchor> anchors_;
-  Pose T_world_last_odom_ = Pose::Identity();  ///< last scan that went through odometry
+  Pose T_world_last_odom_ = Pose::Identity();    ///< last scan that went through odometry
+  Pose last_motion_ = Pose::Identity();          ///< refined T_prev_curr of the last matched scan
+  std::optional<double> last_odom_timestamp_s_;  ///< of the last scan that went through odometry
   /// The sub-map with the latest keyframe, built while the next scan goes through the front end
   /// and odometry. Declared last: destroyed (waited for) before what the build reads.
   std::future<std::unique_ptr<SubMap>> next_submap_;
-  Pose last_motion_ = Pose::Identity();  ///< refined T_prev_curr of the last matched scan
 };
 
 }  // namespace legofn
