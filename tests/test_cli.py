@@ -26,3 +26,11 @@ def test_module_entry_point_runs():
         [sys.executable, "-m", "legofn", "--version"], capture_output=True, text=True
     )
     assert r.returncode == 0 and "0.1.0" in r.stdout
+
+
+def test_simulate_offers_every_named_scenario():
+    from legofn.commands import simulate
+    from legofn.sim import scenarios
+
+    missing = set(scenarios.SCENARIOS) - set(simulate.SCENARIOS)
+    assert not missing, f"legofn simulate --scenario lacks {sorted(missing)}"

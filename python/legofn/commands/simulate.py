@@ -7,7 +7,10 @@ import time
 
 from legofn.commands import add_command
 
-SCENARIOS = ["demo", "scene1", "scene2", "scene3", "farm", "orchard", "town"]
+# The named orchard scenarios of legofn.sim.scenarios (kept as names here so that building the
+# parser does not import the simulator), plus the two driven along a recorded trajectory.
+SCENARIOS = ["demo", "scene1", "scene2", "scene3", "farm"]
+SCENARIOS += ["scene1-short", "scene3-short", "farm-short", "orchard", "town"]
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
