@@ -65,12 +65,14 @@ dynamic_removal:
 # the estimate by at most agreement_allowance_m + agreement_drift_ratio * distance travelled.
 # Loop factors carry the registration's Hessian, scaled down so that no direction is more certain
 # than information_min_sigma_translation_m / information_min_sigma_rotation_rad.
+# fn_gicp_polish: fn ends with a GICP pass from NDT's result (false: the paper's fn exactly).
 loop:
   agreement_allowance_m: 1.0
   agreement_drift_ratio: 0.05
   candidates: distance
   descriptor_max_distance: 0.3
   fitness_gate_m2: 0.3
+  fn_gicp_polish: true
   information_min_sigma_rotation_rad: 0.005
   information_min_sigma_translation_m: 0.05
   max_correspondence_distance_m: 2.0

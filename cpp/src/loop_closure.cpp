@@ -203,6 +203,7 @@ LoopAttempt LoopCloser::register_candidate(const std::vector<Keyframe>& keyframe
   options.T_target_source_guess = candidate.T_match_query_guess;
   options.max_correspondence_distance_m = config_.max_correspondence_distance_m;
   options.max_iterations = config_.max_iterations;
+  options.fn.gicp_polish = config_.fn_gicp_polish;
   options.downsampling_resolution_m = 0.0;  // both clouds are downsampled already
 
   if (q.loop_cloud.size() < kMinCloudPoints || target.size() < kMinCloudPoints) {

@@ -175,6 +175,7 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(L, max_loop_distance_m)
       .LEGOFN_FIELD(L, max_correspondence_distance_m)
       .LEGOFN_FIELD(L, max_iterations)
+      .LEGOFN_FIELD(L, fn_gicp_polish)
       .LEGOFN_FIELD(L, use_registration_information)
       .LEGOFN_FIELD(L, information_min_sigma_translation_m)
       .LEGOFN_FIELD(L, information_min_sigma_rotation_rad)

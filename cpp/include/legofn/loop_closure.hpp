@@ -41,6 +41,9 @@ struct LoopConfig {
   double max_loop_distance_m = 3.0;
   double max_correspondence_distance_m = 2.0;
   int max_iterations = 64;
+  /// fn only: end with a GICP pass from NDT's result (registration::FnOptions::gicp_polish);
+  /// false runs the paper's two steps exactly, for ablations.
+  bool fn_gicp_polish = true;
   /// Loop factor information: the registration's Hessian when true (and positive definite),
   /// else isotropic with the fitness as variance, as LeGO-LOAM does.
   bool use_registration_information = true;
