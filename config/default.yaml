@@ -121,6 +121,7 @@ mapping:
   max_plane_residual_m: 0.2
   min_correspondences: 30
   num_neighbors: 5
+  prior_eigenvalue: 100.0
   reuse_rotation_rad: 0.0002
   reuse_translation_m: 0.002
   submap_keyframes: 50

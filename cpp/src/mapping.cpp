@@ -226,6 +226,7 @@ MappingResult match_scan_to_map(const PointCloud& edge_lidar, const PointCloud& 
   result.T_world_lidar = T_world_lidar_guess;
   Pose T = T_world_lidar_guess;
   Mat6 projection = Mat6::Identity();  // onto the well-constrained directions
+  Mat6 prior = Mat6::Zero();           // information of the prediction, in weak directions
   Correspondences matches;
   for (int it = 0; it < config.max_iterations; ++it) {
     if (it == 0 || !matches.still_valid(T, config))
@@ -244,7 +245,10 @@ MappingResult match_scan_to_map(const PointCloud& edge_lidar, const PointCloud& 
           result.degenerate = true;
           continue;
         }
-        projection += es.eigenvectors().col(i) * es.eigenvectors().col(i).transpose();
+        const Vec6 v = es.eigenvectors().col(i);
+        projection += v * v.transpose();
+        if (T_world_lidar_predicted && es.eigenvalues()(i) < config.prior_eigenvalue)
+          prior += (config.prior_eigenvalue - es.eigenvalues()(i)) * v * v.transpose();
       }
       // The frozen directions take the motion model's prediction, not odometry's guess: what
       // the sub-map cannot observe, matching against the previous scan alone (a part of it)
@@ -259,9 +263,13 @@ MappingResult match_scan_to_map(const PointCloud& edge_lidar, const PointCloud& 
         if (eq.num_edge + eq.num_surf < config.min_correspondences) break;
       }
     }
-    Mat6 A = eq.H;
+    // MAP step with the prior: min |r(x)|^2 + |x - x_pred|^2_prior, so A = H + prior and the
+    // gradient gains prior * (x - x_pred), where x_pred - x = update_between(T, prediction).
+    Mat6 A = eq.H + prior;
     A.diagonal() += config.lm_damping * eq.H.diagonal();
-    const Vec6 dx = projection * A.ldlt().solve(-eq.g);
+    Vec6 g = eq.g;
+    if (T_world_lidar_predicted) g -= prior * update_between(T, *T_world_lidar_predicted);
+    const Vec6 dx = projection * A.ldlt().solve(-g);
     if (!dx.allFinite()) break;
     T = apply_update(dx, T);
     result.T_world_lidar = T;

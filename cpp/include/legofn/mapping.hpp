@@ -24,6 +24,13 @@ struct MappingConfig {
   /// (LOAM's test). 10 ~ ten well-placed point-to-plane matches along that direction: LOAM's
   /// 100 froze the along-row axis of orchard scans whose trunks give only ~50 edge matches.
   double degeneracy_eigenvalue = 10.0;
+  /// Weakly constrained directions (eigenvalue between degeneracy_eigenvalue and this) take the
+  /// constant-velocity prediction as a prior whose information fills theirs up to this value:
+  /// bare bumpy ground gives (x, y, yaw) eigenvalues of 10-60 that are noise, not geometry
+  /// (simulated farm road: 0.2-1 m step errors), while orchard scans keep >= 100 and are left
+  /// as they were. A soft band rather than LOAM's hard 100, which froze a turn at the wrong
+  /// velocity. <= degeneracy_eigenvalue: off.
+  double prior_eigenvalue = 100.0;
   double lm_damping = 1e-3;  ///< Levenberg-Marquardt lambda, relative to diag(H)
   double convergence_translation_m = 5e-4;
   double convergence_rotation_rad = 1e-4;
