@@ -43,15 +43,17 @@ def _demo() -> Plan:
     return Plan([b], path, 1.45)
 
 
-def _scene1() -> Plan:
-    b = Block(6, 50.0)
+def _scene1(row_m: float = 50.0, x_to: float = 15.0) -> Plan:
+    """Out in aisle 2, back in aisle 4 (one row skipped in each headland turn, slow), and into
+    aisle 2 again: one loop at the end."""
+    b = Block(6, row_m)
     path = join(
         [
             b.aisle(2, True, x_from=1.0),
             b.headland_turn(2, 4, True, 4.0),
             b.aisle(4, False),
             b.headland_turn(4, 2, False, 4.0),
-            b.aisle(2, True, x_to=15.0),
+            b.aisle(2, True, x_to=x_to),
         ]
     )
     return Plan([b], path, 0.82)
@@ -115,19 +117,8 @@ SCENARIOS = {"demo": _demo, "scene1": _scene1, "scene2": _scene2, "scene3": _sce
 
 
 def _scene1_short() -> Plan:
-    """scene1 with 20 m rows: out in aisle 2, back in aisle 4 (one row skipped in each headland
-    turn, slow), and into aisle 2 again: one loop at the end."""
-    b = Block(6, 20.0)
-    path = join(
-        [
-            b.aisle(2, True, x_from=1.0),
-            b.headland_turn(2, 4, True, 4.0),
-            b.aisle(4, False),
-            b.headland_turn(4, 2, False, 4.0),
-            b.aisle(2, True, x_to=12.0),
-        ]
-    )
-    return Plan([b], path, 0.82)
+    """scene1 with 20 m rows."""
+    return _scene1(20.0, 12.0)
 
 
 def _scene3_short() -> Plan:
