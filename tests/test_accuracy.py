@@ -19,14 +19,14 @@ from legofn.pipeline import default_config
 from legofn.sim import simulate
 
 # Every 5th sweep (0.4-0.75 m between scans), 225-260 scans per cut: 30-60 s per cut for the
-# three methods. ATE RMSE none / icp / fn (m) measured on seeds 0, 1, 2:
-#   scene1-short: 0.047/0.081/0.042  0.064/0.108/0.062  0.132/0.127/0.093
-#   scene3-short: 0.058/0.065/0.057  0.131/0.137/0.118  0.048/0.043/0.048
-#   farm-short:   0.097/0.085/0.081  0.090/0.096/0.089  0.089/0.109/0.091
-# fn is below icp on 8 of 9 and below none on 7 of 9; on the other 2 odometry alone drifts
-# under 0.1 m, every loop agrees with it within the loop factors' sigma floor (0.05 m) and fn
-# is within 2 mm of none (scene3-short and farm-short, seed 2). The test seed is the first one
-# (0), not picked for a margin.
+# three methods. ATE RMSE none / icp / fn (m) measured on seeds 0, 1, 2 (docs/results.md):
+#   scene1-short: 0.048/0.083/0.042  0.066/0.108/0.062  0.131/0.128/0.089
+#   scene3-short: 0.057/0.064/0.058  0.127/0.131/0.111  0.048/0.043/0.045
+#   farm-short:   0.094/0.084/0.080  0.089/0.095/0.088  0.094/0.113/0.093
+# fn is below icp on 8 of 9 and below none on 8 of 9; where it is not below none (scene3-short
+# seed 0) odometry alone barely drifts, every loop agrees with it within the loop factors'
+# sigma floor (0.05 m) and fn is 1 mm above it. The test seed is the first one (0), not picked
+# for a margin.
 SEED = 0
 STRIDE = 5
 CUTS = ("scene1-short", "scene3-short", "farm-short")
