@@ -70,19 +70,24 @@ def _scene2() -> Plan:
     return Plan([b], path, 0.95, slope=(0.0, 0.0), bump_scale=0.25)
 
 
-def _scene3() -> Plan:
-    b = Block(5, 36.0)
-    loop = [
+def _scene3(
+    row_m: float = 36.0,
+    x_to: float = 14.0,
+    first_stop_s: float = 20.0,
+    stop_every_s: float = 45.0,
+    stop_durations_s=(3.0, 5.0, 2.0, 4.0, 3.0),
+) -> Plan:
+    """The same two-aisle lap twice and into aisle 2 again, weaving, with stops: many loops."""
+    b = Block(5, row_m)
+    lap = [
         b.aisle(2, True),
         b.headland_turn(2, 3, True),
         b.aisle(3, False),
         b.headland_turn(3, 2, False),
     ]
-    path = join([*loop, *loop, b.aisle(2, True, x_to=14.0)])
-    stops = [
-        (s, d)
-        for s, d in zip(np.arange(20.0, 215.0, 45.0), [3.0, 5.0, 2.0, 4.0, 3.0], strict=False)
-    ]
+    path = join([*lap, *lap, b.aisle(2, True, x_to=x_to)])
+    starts = first_stop_s + stop_every_s * np.arange(len(stop_durations_s))
+    stops = [(float(s), float(d)) for s, d in zip(starts, stop_durations_s, strict=True)]
     return Plan([b], path, 1.3, weave_m=0.15, stops=stops, people=3)
 
 
@@ -122,17 +127,8 @@ def _scene1_short() -> Plan:
 
 
 def _scene3_short() -> Plan:
-    """scene3 with 14 m rows: the same two-aisle lap twice, weaving, with stops: several loops."""
-    b = Block(5, 14.0)
-    lap = [
-        b.aisle(2, True),
-        b.headland_turn(2, 3, True),
-        b.aisle(3, False),
-        b.headland_turn(3, 2, False),
-    ]
-    path = join([*lap, *lap, b.aisle(2, True, x_to=8.0)])
-    stops = [(s, d) for s, d in zip(np.arange(15.0, 100.0, 30.0), [3.0, 4.0, 2.0], strict=False)]
-    return Plan([b], path, 1.3, weave_m=0.15, stops=stops, people=3)
+    """scene3 with 14 m rows and three stops."""
+    return _scene3(14.0, 8.0, 15.0, 30.0, (3.0, 4.0, 2.0))
 
 
 def _farm_short() -> Plan:
