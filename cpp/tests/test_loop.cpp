@@ -64,6 +64,17 @@ std::vector<Keyframe> observed_keyframes(const World& w) {
   return kfs;
 }
 
+/// 400 random points in a 60 m square, 6 m thick, seen from a circle of radius 8 m over 55
+/// keyframes: the query (the last) revisits the first keyframes after more than the time gap.
+World scattered_world_on_circle() {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-30.0, 30.0);
+  World w;
+  for (int i = 0; i < 400; ++i) w.points.push_back(Vec3(u(rng), u(rng), 0.1 * u(rng)));
+  for (const auto& kf : circle_keyframes(8.0, 55)) w.truth.push_back(kf.T_world_lidar);
+  return w;
+}
+
 double mean_sq_nn(const PointCloud& source, const PointCloud& target, const Pose& T) {
   double sum = 0.0;
   for (const Vec3& p : source) {
@@ -132,11 +143,7 @@ TEST(LoopCloser, RegistersAgainstTargetSubMapAndGatesOnFitness) {
 }
 
 TEST(LoopCloser, OdometryAgreementRejectsAWildlyWrongRegistration) {
-  std::mt19937 rng(5);
-  std::uniform_real_distribution<double> u(-30.0, 30.0);
-  World w;
-  for (int i = 0; i < 400; ++i) w.points.push_back(Vec3(u(rng), u(rng), 0.1 * u(rng)));
-  for (const auto& kf : circle_keyframes(8.0, 55)) w.truth.push_back(kf.T_world_lidar);
+  const World w = scattered_world_on_circle();
   const auto kfs = observed_keyframes(w);
   const int query = static_cast<int>(kfs.size()) - 1;
   // A registration that claims a perfect fit 15 m away from where odometry puts the query
@@ -237,11 +244,7 @@ TEST(LoopCloser, DescriptorFindsTheRevisitUnderDriftBeyondTheRadius) {
 }
 
 TEST(LoopCloser, OverconfidentRegistrationInformationIsScaledToTheSigmaFloor) {
-  std::mt19937 rng(5);
-  std::uniform_real_distribution<double> u(-30.0, 30.0);
-  World w;
-  for (int i = 0; i < 400; ++i) w.points.push_back(Vec3(u(rng), u(rng), 0.1 * u(rng)));
-  for (const auto& kf : circle_keyframes(8.0, 55)) w.truth.push_back(kf.T_world_lidar);
+  const World w = scattered_world_on_circle();
   const auto kfs = observed_keyframes(w);
   const int query = static_cast<int>(kfs.size()) - 1;
   const auto match = find_loop_candidate(kfs, query, 7.0, 30.0);
