@@ -230,6 +230,7 @@ LoopAttempt LoopCloser::register_candidate(const std::vector<Keyframe>& keyframe
                     format(", overlap %.2f >= %.2f", overlap, config_.min_overlap_ratio) +
                     format(", correction %.2f m <= %.2f m", correction_m, allowed_m);
         attempt.constraint = constraint(r, query, candidate.match);
+        ev.information = attempt.constraint->information;
       }
       ev.reason = tag + ev.reason;
     } catch (const InvalidInput& e) {  // a degenerate cloud is a failed loop, not a failed run

@@ -47,6 +47,7 @@ py::dict loop_to_dict(const LoopEvent& e) {
   d["fitness"] = e.fitness;
   d["inliers"] = e.inliers;
   d["T_match_query"] = Mat4(e.T_match_query.matrix());
+  d["information"] = Mat6(e.information);
   d["accepted"] = e.accepted;
   d["reason"] = e.reason;
   d["time_ms"] = e.time_ms;

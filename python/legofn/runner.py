@@ -23,6 +23,16 @@ from legofn.io import TrajectoryWriter, write_pcd, write_poses_kitti, write_pose
 from legofn.io._atomic import atomic_open
 
 LOOP_FIELDS = ["query", "match", "method", "fitness", "inliers", "accepted", "reason", "time_ms"]
+# loops_poses.csv, one row per loops.csv row (same order): the registered T_match_query as KITTI's
+# row-major 3x4, and for accepted loops the loop factor's standard deviations (sqrt of the
+# diagonal of the inverse information, rx ry rz in rad, tx ty tz in m; 0 when not accepted).
+LOOP_POSE_FIELDS = [
+    "query",
+    "match",
+    "accepted",
+    *[f"T{r}{c}" for r in range(3) for c in range(4)],
+    *[f"sigma_{a}" for a in ("rx", "ry", "rz", "tx", "ty", "tz")],
+]
 
 
 @dataclass
@@ -97,6 +107,30 @@ def write_loops_csv(path: Path, events: list[dict]) -> None:
                     f"{float(e['time_ms']):.3f}",
                 ]
             )
+        )
+    atomic_write_text(path, "\n".join(rows) + "\n")
+
+
+def _loop_sigmas(information) -> list[float]:
+    info = np.asarray(information if information is not None else np.zeros((6, 6)), float)
+    if not np.any(info):
+        return [0.0] * 6
+    try:
+        return np.sqrt(np.clip(np.diag(np.linalg.inv(info)), 0.0, None)).tolist()
+    except np.linalg.LinAlgError:
+        return [float("inf")] * 6
+
+
+def write_loop_poses_csv(path: Path, events: list[dict]) -> None:
+    """loops_poses.csv: the registered pose and factor sigmas of every loops.csv row."""
+    rows = [",".join(LOOP_POSE_FIELDS)]
+    for e in events:
+        T = np.asarray(e.get("T_match_query", np.eye(4)), float)
+        values = [f"{v:.9g}" for v in T[:3, :4].reshape(-1)]
+        sigmas = [f"{v:.6g}" for v in _loop_sigmas(e.get("information"))]
+        accepted = "1" if e["accepted"] else "0"
+        rows.append(
+            ",".join([str(int(e["query"])), str(int(e["match"])), accepted, *values, *sigmas])
         )
     atomic_write_text(path, "\n".join(rows) + "\n")
 
@@ -176,6 +210,7 @@ def run_sequence(dataset, pipeline, options: RunOptions, resolved_config: dict) 
         write_poses_tum(out / "poses_tum.txt", stamps, poses)
     events = list(pipeline.loop_events())
     write_loops_csv(out / "loops.csv", events)
+    write_loop_poses_csv(out / "loops_poses.csv", events)
     map_points = np.asarray(pipeline.map(), dtype=np.float64).reshape(-1, 3)
     write_pcd(
         out / "map.pcd", {"x": map_points[:, 0], "y": map_points[:, 1], "z": map_points[:, 2]}

@@ -73,6 +73,8 @@ struct LoopEvent {
   double fitness = 0.0;
   std::size_t inliers = 0;
   Pose T_match_query = Pose::Identity();  ///< registered (identity when it did not run)
+  /// The loop factor's information when accepted (as added to the pose graph), else zero.
+  Mat6 information = Mat6::Zero();
   bool accepted = false;
   std::string reason;  ///< why it was accepted or rejected
   double time_ms = 0.0;
