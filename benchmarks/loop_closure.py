@@ -9,7 +9,9 @@ reduction of fn against icp next to the paper's reductions against LeGO-LOAM.
 A loop is false when its constraint is wrong: after optimisation its two scans' relative pose
 is off the ground truth's by more than --false-loop-m (a wrong constraint is what the pose graph
 enforces). Loops between overlapping places one tree row apart carry a true constraint and are
-not false; the simulator's revisits (within 3 m) are a subset of the true loops.
+not false; the simulator's revisits (within 3 m) are a subset of the true loops. The loop pose
+error is the accepted constraints' own accuracy (registered T_match_query from loops_poses.csv
+against the ground truth; per loop: benchmarks/loop_errors.py).
 
     .venv/bin/python benchmarks/loop_closure.py --scenes scene1,scene2,scene3,farm
     .venv/bin/python benchmarks/loop_closure.py --scenes farm --markdown docs/results.md
@@ -89,6 +91,24 @@ def loop_counts(run_dir: Path, gt: np.ndarray, false_loop_m: float) -> tuple[int
     return len(accepted), int(false)
 
 
+def loop_pose_error_m(run_dir: Path, gt: np.ndarray) -> float | None:
+    """Median translation error of the accepted loops' registered T_match_query against the
+    ground truth (loops_poses.csv, benchmarks/loop_errors.py): the constraints' own accuracy."""
+    if not (run_dir / "loops_poses.csv").exists():
+        return None
+    errors = [r["reg_m"] for r in _loop_errors().loop_errors(run_dir, gt)]
+    return float(np.median(errors)) if errors else None
+
+
+def _loop_errors():
+    spec = importlib.util.spec_from_file_location(
+        "loop_errors", ROOT / "benchmarks" / "loop_errors.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def loop_times_ms(run_dir: Path) -> tuple[float, float] | None:
     """(median, max) registration time per loop candidate, from loops.csv."""
     path = run_dir / "loops.csv"
@@ -116,6 +136,7 @@ def bench_scene(scene: str, data: Path, methods: list[str], work: Path, args) ->
             row["ate_rmse_m"], row["ate_std_m"] = ate["rmse"], ate["std"]
             row["loops"], row["false_loops"] = loop_counts(out, gt, args.false_loop_m)
             row["loop_ms"] = loop_times_ms(out)
+            row["loop_pose_err_m"] = loop_pose_error_m(out, gt)
         rows.append(row)
         print(json.dumps(row), flush=True)
     return rows
@@ -132,12 +153,17 @@ def _ms(times: tuple[float, float] | None) -> str:
     return "-" if not times else f"{times[0]:.0f}, {times[1]:.0f}"
 
 
+def _err(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3f}"
+
+
 def table(rows: list[dict]) -> str:
     head = (
         "| scene | method | scans | path (m) | time (s) | CPU % | ATE RMSE (m) | STD (m) "
-        "| loops accepted (false) | loop reg. ms/candidate (median, max) |"
+        "| loops accepted (false) | loop pose error (median m) "
+        "| loop reg. ms/candidate (median, max) |"
     )
-    lines = [head, "|" + "---|" * 10]
+    lines = [head, "|" + "---|" * 11]
     for r in rows:
         if not r["ok"]:
             lines.append(f"| {r['scene']} | {r['method']} | failed: {' '.join(r['error'])} |")
@@ -145,7 +171,8 @@ def table(rows: list[dict]) -> str:
         lines.append(
             f"| {r['scene']} | {r['method']} | {r['scans']} | {r['path_m']:.0f} | "
             f"{r['wall_s']:.0f} | {r['cpu_percent']:.0f} | {r['ate_rmse_m']:.3f} | "
-            f"{r['ate_std_m']:.3f} | {r['loops']} ({r['false_loops']}) | {_ms(r.get('loop_ms'))} |"
+            f"{r['ate_std_m']:.3f} | {r['loops']} ({r['false_loops']}) | "
+            f"{_err(r.get('loop_pose_err_m'))} | {_ms(r.get('loop_ms'))} |"
         )
     lines += ["", "| scene | RMSE reduction fn vs icp | fn vs none | paper (vs LeGO-LOAM) |"]
     lines.append("|---|---|---|---|")
