@@ -15,13 +15,6 @@ namespace legofn::registration {
 
 namespace {
 
-/// fn: how far a polish that hit max_iterations may have moved from NDT's converged pose and
-/// still count as converged: the accuracy of a registered loop pose (measured on the simulated
-/// orchards: 0.02-0.09 m, 0.005-0.02 rad; LoopConfig::information_min_sigma_*), under which
-/// a further step changes nothing the pose graph can use.
-constexpr double kStalledPolishMoveM = 0.05;
-constexpr double kStalledPolishMoveRad = 0.005;
-
 struct FitnessSum {
   double sq_dist = 0.0;
   std::size_t count = 0;
@@ -139,18 +132,8 @@ RegistrationResult run(const PreparedCloud& source, const PreparedCloud& target,
         // The coarse stage's matches bound the polish's first search (exact either way).
         const RegistrationResult polished =
             detail::align_gicp(source, target, source_covs, target_covs, polish_options, &matches);
-        // At a wide correspondence gate (2 m for loops) GICP's associations can keep switching
-        // at the optimum, so its step never falls under the thresholds within max_iterations
-        // (scene3: 18 of 101 loop candidates, registered 0.01-0.07 m from the truth). When NDT
-        // converged and the polish stayed within kStalledPolishMove of NDT's pose, the pose is
-        // settled to better than a loop pose is accurate, and that is convergence enough. A
-        // polish that wanders further is not: it left NDT's basin (e.g. for an alias one tree
-        // along the row, test_loop_gates), and stays unconverged.
-        const Pose move = result.T_target_source.inverse() * polished.T_target_source;
-        const bool settled = result.converged && move.translation().norm() < kStalledPolishMoveM &&
-                             Eigen::AngleAxisd(move.rotation()).angle() < kStalledPolishMoveRad;
         result.T_target_source = polished.T_target_source;
-        result.converged = polished.converged || settled;
+        result.converged = polished.converged;
         result.iterations += polished.iterations;
       }
       break;
