@@ -133,6 +133,10 @@ RegistrationResult run(const PreparedCloud& source, const PreparedCloud& target,
         const RegistrationResult polished =
             detail::align_gicp(source, target, source_covs, target_covs, polish_options, &matches);
         result.T_target_source = polished.T_target_source;
+        // The polish's own flag, on purpose: at the loop's 2 m gate it fails to converge on
+        // 7-18 % of the candidates, mostly good fits (0.01-0.07 m off), but accepting a
+        // stalled polish near a converged NDT also admitted a wrong loop (scene3-short seed 1,
+        // 0.53 m off: NDT in a wrong basin) and did not lower scene3's ATE (0.076 either way).
         result.converged = polished.converged;
         result.iterations += polished.iterations;
       }
