@@ -18,21 +18,38 @@ PointCovariance estimate_covariance(const PointCloud& cloud, const KdTree& tree,
   PointCovariance pc;
   const std::size_t found = tree.knn(cloud[i], k, idx.data(), sq.data());
   if (found < kMinNeighbors) return pc;
-  Vec3 mean = Vec3::Zero();
-  for (std::size_t j = 0; j < found; ++j) mean += cloud[idx[j]];
-  mean /= static_cast<double>(found);
-  Mat3 cov = Mat3::Zero();
+  // One pass over the neighbours, in coordinates relative to the query point: offsets of a
+  // metre or less keep E[dd^T] - E[d]E[d]^T free of cancellation even 100 m from the origin.
+  const Vec3& q = cloud[i];
+  Vec3 sum = Vec3::Zero();
+  double xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;
   for (std::size_t j = 0; j < found; ++j) {
-    const Vec3 d = cloud[idx[j]] - mean;
-    cov.noalias() += d * d.transpose();
+    const Vec3 d = cloud[idx[j]] - q;
+    sum += d;
+    xx += d.x() * d.x();
+    xy += d.x() * d.y();
+    xz += d.x() * d.z();
+    yy += d.y() * d.y();
+    yz += d.y() * d.z();
+    zz += d.z() * d.z();
   }
-  cov /= static_cast<double>(found);
+  const double inv_n = 1.0 / static_cast<double>(found);
+  const Vec3 m = sum * inv_n;
+  Mat3 cov;
+  cov(0, 0) = xx * inv_n - m.x() * m.x();
+  cov(0, 1) = cov(1, 0) = xy * inv_n - m.x() * m.y();
+  cov(0, 2) = cov(2, 0) = xz * inv_n - m.x() * m.z();
+  cov(1, 1) = yy * inv_n - m.y() * m.y();
+  cov(1, 2) = cov(2, 1) = yz * inv_n - m.y() * m.z();
+  cov(2, 2) = zz * inv_n - m.z() * m.z();
   Eigen::SelfAdjointEigenSolver<Mat3> eig;
   eig.computeDirect(cov);  // eigenvalues ascending: values(0) = lambda2, values(2) = lambda0
   const Vec3 values = eig.eigenvalues();
   if (!(values(2) > 1e-12)) return pc;
   const Mat3& U = eig.eigenvectors();
-  pc.covariance = U * Vec3(1e-3, 1.0, 1.0).asDiagonal() * U.transpose();
+  // U diag(1e-3, 1, 1) U^T = I - (1 - 1e-3) n n^T for the orthonormal U: one outer product.
+  const Vec3 n = U.col(0);
+  pc.covariance = Mat3::Identity() - (1.0 - 1e-3) * (n * n.transpose());
   pc.normal = U.col(0);
   pc.roughness = std::max(values(0), 0.0) / values(2);
   return pc;
@@ -66,6 +83,15 @@ void LazyCovariances::require(const std::vector<std::size_t>& indices, int num_t
     ready_[i] = 1;
     missing.push_back(i);
   }
+  if (rank_.empty()) {
+    rank_.resize(cloud_.size());
+    const auto& order = tree_.leaf_order();
+    for (std::size_t o = 0; o < order.size(); ++o) rank_[order[o]] = static_cast<std::uint32_t>(o);
+  }
+  // In the tree's leaf order (see require_all): matches arrive in source order, and a target
+  // point's neighbours are then all over the tree.
+  std::sort(missing.begin(), missing.end(),
+            [&](std::size_t a, std::size_t b) { return rank_[a] < rank_[b]; });
   detail::parallel_for(missing.size(), num_threads, [&](std::size_t m) {
     own_[missing[m]] = estimate_covariance(cloud_, tree_, missing[m], num_neighbors_);
   });

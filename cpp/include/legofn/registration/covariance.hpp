@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include "legofn/kdtree.hpp"
@@ -55,6 +56,7 @@ class LazyCovariances {
   int num_neighbors_;
   std::vector<PointCovariance> own_;
   std::vector<char> ready_;
+  std::vector<std::uint32_t> rank_;  // place of each point in the tree's leaf order
   const std::vector<PointCovariance>* values_;
   std::size_t num_computed_ = 0;
 };
