@@ -5,6 +5,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "legofn/registration/methods.hpp"
 #include "legofn/registration/ndt_grid.hpp"
@@ -36,33 +37,45 @@ class NdtObjective {
 
   /// E (in error), gradient (in b) and Hessian (in H) at T, w.r.t. apply_increment's dx.
   LinearSystem evaluate(const Pose& T) const {
+    // The cells in the source frame of T (mean R^T (mu - t), inverse covariance R^T C^-1 R):
+    // a target has 10x fewer cells than the source has points, and in that frame each point's
+    // derivatives need no rotation (the Jacobian [-R skew(a), R] becomes [-skew(a), I]).
+    const Mat3& R = T.linear();
+    std::vector<NdtGrid::Cell> in_source(grid_.size());
+    for (std::size_t c = 0; c < in_source.size(); ++c) {
+      const NdtGrid::Cell& cell = grid_.cells()[c];
+      in_source[c].mean = R.transpose() * (cell.mean - T.translation());
+      in_source[c].inverse_covariance = R.transpose() * cell.inverse_covariance * R;
+    }
     return reduce_deterministic<LinearSystem>(
         source_.size(), options_.num_threads,
-        [&](std::size_t i, LinearSystem& acc) { accumulate(source_[i], T, acc); });
+        [&](std::size_t i, LinearSystem& acc) { accumulate(source_[i], T, in_source, acc); });
   }
 
  private:
-  void accumulate(const Vec3& a, const Pose& T, LinearSystem& acc) const {
-    const Mat3& R = T.linear();
-    const Vec3 x = T * a;
+  void accumulate(const Vec3& a, const Pose& T, const std::vector<NdtGrid::Cell>& in_source,
+                  LinearSystem& acc) const {
     const NdtGrid::Cell* cells[7];
-    const int n = grid_.lookup(x, options_.ndt.neighbor_cells, cells);
+    const int n = grid_.lookup(T * a, options_.ndt.neighbor_cells, cells);
     const Mat3 Sa = skew(a);
     for (int c = 0; c < n; ++c) {
-      const Vec3 q = x - cells[c]->mean;
-      const Mat3& Ci = cells[c]->inverse_covariance;
-      const Vec3 y = Ci * q;
-      const double m = q.dot(y);
+      const NdtGrid::Cell& cell = in_source[grid_.index_of(cells[c])];
+      const Vec3 q = a - cell.mean;  // R^T (T a - mu)
+      const Mat3& Ci = cell.inverse_covariance;
+      const Vec3 w = Ci * q;  // R^T C^-1 (T a - mu)
+      const double m = q.dot(w);
       if (0.5 * k_.d2 * m > 30.0) continue;  // exp(-30): no contribution
       const double e = std::exp(-0.5 * k_.d2 * m);
-      // dq/ddx = [-R skew(a), R]; with w = R^T C^-1 q the gradient of m/2 is (a x w, w).
-      const Vec3 w = R.transpose() * y;
+      // dq/ddx = [-skew(a), I]: the gradient of m/2 is (a x w, w) and its Gauss-Newton part
+      // [-skew(a), I]^T Ci [-skew(a), I] = [[-S skew(a), S], [S^T, Ci]] with S = skew(a) Ci.
       Vec6 gq;
       gq << a.cross(w), w;
-      Eigen::Matrix<double, 3, 6> J;
-      J.leftCols<3>() = -R * Sa;
-      J.rightCols<3>() = R;
-      Mat6 Hq = J.transpose() * Ci * J;
+      const Mat3 S = Sa * Ci;
+      Mat6 Hq;
+      Hq.topLeftCorner<3, 3>() = -S * Sa;
+      Hq.topRightCorner<3, 3>() = S;
+      Hq.bottomLeftCorner<3, 3>() = S.transpose();
+      Hq.bottomRightCorner<3, 3>() = Ci;
       // Second derivative of the rotated point: q^T C^-1 d2q/(dw_i dw_j) = (a w^T + w a^T)/2 -
       // (w.a) I, since d2(Exp(w) a) = (e_j a_i + e_i a_j)/2 - delta_ij a at w = 0.
       Hq.topLeftCorner<3, 3>() +=

@@ -23,6 +23,11 @@ class NdtGrid {
   int lookup(const Vec3& p, bool neighbors, const Cell** out) const;
 
   std::size_t size() const { return cells_.size(); }
+  const std::vector<Cell>& cells() const { return cells_; }
+  /// Index in cells() of a pointer returned by lookup().
+  std::size_t index_of(const Cell* cell) const {
+    return static_cast<std::size_t>(cell - cells_.data());
+  }
   double resolution_m() const { return resolution_m_; }
 
  private:
