@@ -86,7 +86,8 @@ struct FasterGicpProblem {
   const std::vector<std::size_t>& points;  // source indices kept by filter 1
   // Per kept point, refreshed by associate(): target match, residual metric, filter 2 decision.
   std::vector<std::size_t> match;
-  std::vector<Mat3> metric;
+  std::vector<Mat3> metric;  // inverse residual covariance, source frame
+  std::vector<Vec3> offset;  // residual rotated into the source frame
   std::vector<double> residual;
   std::vector<char> use;
 
@@ -94,6 +95,7 @@ struct FasterGicpProblem {
     const std::size_t n = points.size();
     if (match.size() != n) match.assign(n, target.size());
     metric.resize(n);
+    offset.resize(n);
     residual.resize(n);
     use.assign(n, 0);
     const double max_sq =
@@ -108,11 +110,12 @@ struct FasterGicpProblem {
     parallel_for(n, options.num_threads, [&](std::size_t k) {
       if (!use[k]) return;
       const std::size_t i = points[k];
+      // In the source frame (see add_source_frame_term); the residual is frame-invariant.
       const Mat3 C =
-          target_covs[match[k]].covariance + R * source_covs[i].covariance * R.transpose();
+          R.transpose() * target_covs[match[k]].covariance * R + source_covs[i].covariance;
       metric[k] = C.inverse();
-      const Vec3 r = target.points()[match[k]] - T * source.points()[i];
-      residual[k] = r.dot(metric[k] * r);  // eq. 5
+      offset[k] = R.transpose() * (target.points()[match[k]] - T * source.points()[i]);
+      residual[k] = offset[k].dot(metric[k] * offset[k]);  // eq. 5
     });
     if (all) return;
     std::vector<std::size_t> associated;
@@ -131,18 +134,8 @@ struct FasterGicpProblem {
     });
   }
 
-  void linearize(std::size_t k, const Pose& T, LinearSystem& acc) const {
-    if (!use[k]) return;
-    const Vec3& a = source.points()[points[k]];
-    const Vec3 r = target.points()[match[k]] - T * a;
-    Eigen::Matrix<double, 3, 6> J;
-    J.leftCols<3>() = T.linear() * skew(a);
-    J.rightCols<3>() = -T.linear();
-    const Eigen::Matrix<double, 6, 3> JtM = J.transpose() * metric[k];
-    acc.H.noalias() += JtM * J;
-    acc.b.noalias() += JtM * r;
-    acc.error += residual[k];
-    ++acc.count;
+  void linearize(std::size_t k, const Pose&, LinearSystem& acc) const {
+    if (use[k]) add_source_frame_term(source.points()[points[k]], offset[k], metric[k], acc);
   }
 };
 
@@ -154,8 +147,8 @@ RegistrationResult align_faster_gicp(const PreparedCloud& source, const Prepared
                                      const std::vector<std::size_t>& kept,
                                      const RegistrationOptions& options, bool refine,
                                      double handover_factor, std::vector<std::size_t>* matches) {
-  FasterGicpProblem problem{source, target, source_covs, target_covs, options,
-                            kept,   {},     {},          {},          {}};
+  FasterGicpProblem problem{source, target, source_covs, target_covs, options, kept,
+                            {},     {},     {},          {},          {}};
   RegistrationResult result = gauss_newton(problem, problem.points.size(), options,
                                            /*filter=*/true, refine, handover_factor);
   if (matches != nullptr) {

@@ -95,18 +95,14 @@ struct GicpProblem {
   void linearize(std::size_t i, const Pose& T, LinearSystem& acc) const {
     const std::size_t j = match[i];
     if (j == target.size()) return;
-    const Vec3& a = source.points()[i];
     const Mat3& R = T.linear();
     // Segal et al.: the residual's covariance is C_target + R C_source R^T (paper eq. 5).
-    const Mat3 C = target_covs[j].covariance + R * source_covs[i].covariance * R.transpose();
-    const Mat3 M = C.inverse();
-    const Vec3 r = target.points()[j] - T * a;
-    const auto J = residual_jacobian(T, a);
-    const Eigen::Matrix<double, 6, 3> JtM = J.transpose() * M;
-    acc.H.noalias() += JtM * J;
-    acc.b.noalias() += JtM * r;
-    acc.error += r.dot(M * r);
-    ++acc.count;
+    // Rotated into the source frame, R^T C_target R + C_source, the Jacobian [R skew(a), -R]
+    // becomes [skew(a), -I]: the same H, b and error with no 6x3 products.
+    const Mat3 C = R.transpose() * target_covs[j].covariance * R + source_covs[i].covariance;
+    add_source_frame_term(source.points()[i],
+                          R.transpose() * (target.points()[j] - T * source.points()[i]),
+                          C.inverse(), acc);
   }
 };
 

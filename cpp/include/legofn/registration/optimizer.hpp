@@ -83,6 +83,24 @@ inline Mat3 skew(const Vec3& v) {
   return m;
 }
 
+/// Adds r^T M r, r = R r_s, of one GICP-family term, given in the source frame: r_s = R^T r and
+/// M_s = R^T M R. With J_s = [skew(a), -I], H += J_s^T M_s J_s, b += J_s^T M_s r_s, which equal
+/// J^T M J and J^T M r for J = residual_jacobian(T, a) = R J_s.
+inline void add_source_frame_term(const Vec3& a, const Vec3& r_s, const Mat3& M_s,
+                                  LinearSystem& acc) {
+  const Mat3 Sa = skew(a);
+  const Mat3 StM = Sa.transpose() * M_s;  // skew(a)^T M_s
+  const Vec3 v = M_s * r_s;
+  acc.H.topLeftCorner<3, 3>().noalias() += StM * Sa;
+  acc.H.topRightCorner<3, 3>().noalias() -= StM;
+  acc.H.bottomLeftCorner<3, 3>().noalias() -= StM.transpose();
+  acc.H.bottomRightCorner<3, 3>() += M_s;
+  acc.b.head<3>().noalias() += Sa.transpose() * v;
+  acc.b.tail<3>() -= v;
+  acc.error += r_s.dot(v);
+  ++acc.count;
+}
+
 /// T * (Exp(dx.head<3>()), dx.tail<3>()): a rotation increment and a translation increment, both
 /// in the source frame. Every method's Jacobians and its 6x6 information use this (rot, trans).
 inline Pose apply_increment(const Pose& T, const Vec6& dx) {
