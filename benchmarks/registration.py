@@ -7,7 +7,7 @@
 Every method gets the same raw clouds, the same 0.25 m downsampling (timed: each call starts
 from raw points), the same 1 m correspondence gate, 64 iterations at most, the same
 convergence thresholds and 20 neighbours for covariances, and a start perturbed by 0.5 m and
-5 degrees. Errors are the mean over 4 voxel-grid phases (--phases; both clouds shifted by
+5 degrees. Errors are the mean over 8 voxel-grid phases (--phases; both clouds shifted by
 the same fraction of a voxel), the time the median of --repeats unshifted runs. Each thread
 count runs in its own process with OMP_NUM_THREADS set, so libraries that only read it (Open3D)
 use the same count. Installs its peers itself: small_gicp and open3d
@@ -154,7 +154,10 @@ def grid_phase_offsets(phases: int) -> list[np.ndarray]:
     """Shifts of both clouds by fractions of a voxel along a skew diagonal. Which points share a
     0.25 m voxel depends on where the grid's origin falls; on a weakly constrained pair that
     alone moved every library's result by 0.4-8 cm, so errors are averaged over grid phases
-    (the same for every method) rather than read off one lucky or unlucky origin."""
+    (the same for every method) rather than read off one lucky or unlucky origin. 8, not 4: on
+    orchard 0-89 single phases range 2.5-9.8 cm (small_gicp) and 2.5-8.2 cm (ours), and the
+    4-phase means (3.8 vs 4.4 cm) ranked the two the other way round from 8 (4.8 vs 4.5) and
+    16 phases (4.9 vs 4.7)."""
     direction = np.array([1.0, 0.618, 0.382])
     return [VOXEL_M * (k / phases) * direction for k in range(phases)]
 
@@ -249,7 +252,7 @@ def main() -> None:
     parser.add_argument("--pairs", help="only the pairs whose name contains this (e.g. kitti00)")
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="thread counts")
     parser.add_argument(
-        "--phases", type=int, default=4,
+        "--phases", type=int, default=8,
         help="errors are the mean over this many voxel-grid phases (1: the unshifted clouds only)",
     )  # fmt: skip
     parser.add_argument(
