@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <unordered_map>
 
 #include "legofn/error.hpp"
 
@@ -89,38 +88,74 @@ std::vector<bool> DynamicObjectFilter::find_dynamic(
   std::vector<Pose> T_previous_lidar;
   for (const PreviousView& view : previous)
     T_previous_lidar.push_back(view.T_world_lidar.inverse() * T_world_lidar);
-  struct Votes {
-    int points = 0, supported = 0, seen_through = 0;
+  int max_label = 0;
+  for (const int label : labels) max_label = std::max(max_label, label);
+  std::vector<int> cluster_points(static_cast<std::size_t>(max_label) + 1, 0);
+  for (const int label : labels)
+    if (label > 0) ++cluster_points[static_cast<std::size_t>(label)];
+
+  // A cluster is dynamic when supported <= max_support_ratio * points and seen_through >=
+  // min_free_ratio * points. Both votes stop counting once the verdict is certain (a partial
+  // count past the bound is a lower bound past it), so the verdicts are those of full counts,
+  // in any order and with any thread count: the support test rules out most static clusters
+  // after a third of their points, and only the remaining candidates pay for the free-space
+  // test through every earlier view (most of this stage's time when it ran on every point).
+  const auto n = static_cast<std::ptrdiff_t>(points_lidar.size());
+  const double support_sq = config_.support_radius_m * config_.support_radius_m;
+  const bool with_support = submap_world_tree && submap_world_tree->size() > 0;
+  std::vector<int> supported(cluster_points.size(), 0), seen(cluster_points.size(), 0);
+  auto count = [&](auto&& counts, auto&& done, auto&& vote) {
+#pragma omp parallel
+    {
+      std::vector<int> local(cluster_points.size(), 0);
+#pragma omp for schedule(static)
+      for (std::ptrdiff_t k = 0; k < n; ++k) {
+        const auto i = static_cast<std::size_t>(k);
+        const int label = labels[i];
+        if (label <= 0 ||
+            cluster_points[static_cast<std::size_t>(label)] < config_.min_cluster_points)
+          continue;
+        int& c = local[static_cast<std::size_t>(label)];
+        if (!done(label, c) && vote(i)) ++c;
+      }
+#pragma omp critical
+      for (std::size_t l = 0; l < local.size(); ++l) counts[l] += local[l];
+    }
   };
-  std::unordered_map<int, Votes> votes;
-  for (std::size_t i = 0; i < points_lidar.size(); ++i) {
-    if (labels[i] <= 0) continue;
-    Votes& v = votes[labels[i]];
-    ++v.points;
-    if (submap_world_tree && submap_world_tree->size() > 0) {
+  const auto past_support = [&](int label, int c) {
+    return static_cast<double>(c) / cluster_points[static_cast<std::size_t>(label)] >
+           config_.max_support_ratio;
+  };
+  if (with_support) {
+    count(supported, past_support, [&](std::size_t i) {
       std::size_t nn;
       double d2;
-      const Vec3 pw = T_world_lidar * points_lidar[i];
-      if (submap_world_tree->nearest(pw, nn, d2) &&
-          d2 <= config_.support_radius_m * config_.support_radius_m) {
-        ++v.supported;
-      }
-    }
-    for (std::size_t k = 0; k < previous.size(); ++k) {
-      if (previous[k].ranges.seen_through(
-              T_previous_lidar[k] * points_lidar[i], config_.see_through_margin_m,
-              config_.no_return_window_columns, config_.no_return_max_range_m)) {
-        ++v.seen_through;
-        break;
-      }
-    }
+      return submap_world_tree->nearest(T_world_lidar * points_lidar[i], nn, d2) &&
+             d2 <= support_sq;
+    });
   }
+  count(
+      seen,
+      [&](int label, int c) {
+        return past_support(label, supported[static_cast<std::size_t>(label)]) ||
+               static_cast<double>(c) / cluster_points[static_cast<std::size_t>(label)] >=
+                   config_.min_free_ratio;
+      },
+      [&](std::size_t i) {
+        for (std::size_t k = 0; k < previous.size(); ++k)
+          if (previous[k].ranges.seen_through(
+                  T_previous_lidar[k] * points_lidar[i], config_.see_through_margin_m,
+                  config_.no_return_window_columns, config_.no_return_max_range_m))
+            return true;
+        return false;
+      });
   for (std::size_t i = 0; i < points_lidar.size(); ++i) {
-    if (labels[i] <= 0) continue;
-    const Votes& v = votes[labels[i]];
-    if (v.points < config_.min_cluster_points) continue;
-    const double support = static_cast<double>(v.supported) / v.points;
-    const double free = static_cast<double>(v.seen_through) / v.points;
+    const int label = labels[i];
+    if (label <= 0) continue;
+    const auto l = static_cast<std::size_t>(label);
+    if (cluster_points[l] < config_.min_cluster_points) continue;
+    const double support = static_cast<double>(supported[l]) / cluster_points[l];
+    const double free = static_cast<double>(seen[l]) / cluster_points[l];
     dynamic[i] = support <= config_.max_support_ratio && free >= config_.min_free_ratio;
   }
   return dynamic;

@@ -27,16 +27,17 @@ SegmentedScan FrontEnd::segment(const Scan& scan) const {
 
 ScanFeatures FrontEnd::extract(const Scan& scan, const SegmentedScan& segmented,
                                const Pose& motion_guess) const {
-  if (segmented.selection.rows.size() != static_cast<std::size_t>(segmented.image.rows))
-    throw InvalidInput("front end: the feature selection does not match the range image");
   // No motion, nothing to undo: the raw points are the de-skewed ones.
   const bool deskew_points =
       config_.deskew && !scan.time.empty() && !motion_guess.isApprox(Pose::Identity(), 1e-12);
-  const PointCloud deskewed =
-      deskew_points ? deskew(scan.points, scan.time, motion_guess, sensor_.scan_period_s)
-                    : PointCloud{};
-  ScanFeatures features =
-      place_features(segmented.selection, deskew_points ? deskewed : scan.points, config_.features);
+  if (!deskew_points) return place(segmented, scan.points);
+  return place(segmented, deskew(scan.points, scan.time, motion_guess, sensor_.scan_period_s));
+}
+
+ScanFeatures FrontEnd::place(const SegmentedScan& segmented, const PointCloud& points_out) const {
+  if (segmented.selection.rows.size() != static_cast<std::size_t>(segmented.image.rows))
+    throw InvalidInput("front end: the feature selection does not match the range image");
+  ScanFeatures features = place_features(segmented.selection, points_out, config_.features);
   features.num_clusters = segmented.num_clusters;
   features.num_dropped_invalid = segmented.image.num_dropped_invalid;
   return features;

@@ -55,20 +55,19 @@ ScanFeatures Pipeline::filter_dynamic_objects(const ScanFeatures& features,
   const DynamicRemovalConfig& dr = config_.dynamic_removal;
   if (!dr.enabled) return features;
   // The views of earlier keyframes are judged with the poses they had when they were taken.
-  const std::vector<PreviousView> previous(previous_views_.begin(), previous_views_.end());
-  previous_views_.push_back({RangeLookup(frontend_.sensor(), scan_lidar), T_world_lidar});
-  while (static_cast<int>(previous_views_.size()) > dr.free_space_keyframes)
-    previous_views_.pop_front();
-  if (keyframes_.empty()) return features;  // nothing seen before: no evidence of motion
-
-  // Support: the static map around us, i.e. the (already filtered) loop clouds of the latest
-  // keyframes in the world frame. Free space: the previous keyframe's range image.
-  const int last = static_cast<int>(keyframes_.size()) - 1;
-  const PointCloud submap_world = merge_keyframes(keyframes_, last - dr.submap_keyframes + 1, last,
-                                                  KeyframeCloud::kLoop, Pose::Identity(), 0.0);
-  const KdTree submap_tree(submap_world);
-  const std::vector<bool> dynamic = dynamic_filter_.find_dynamic(
-      features.segmented, features.segmented_label, T_world_lidar, &submap_tree, previous);
+  PreviousView current{RangeLookup(frontend_.sensor(), scan_lidar), T_world_lidar};
+  std::vector<bool> dynamic;
+  if (!keyframes_.empty()) {  // else nothing seen before: no evidence of motion
+    // Support: the static map around us, i.e. the (already filtered) loop clouds of the latest
+    // keyframes in the world frame, built with the sub-map (take_submap). Free space: the
+    // earlier keyframes' range images.
+    dynamic = dynamic_filter_.find_dynamic(features.segmented, features.segmented_label,
+                                           T_world_lidar, support_tree_.get(), previous_views_);
+  }
+  previous_views_.push_back(std::move(current));
+  if (static_cast<int>(previous_views_.size()) > dr.free_space_keyframes)
+    previous_views_.erase(previous_views_.begin(), previous_views_.end() - dr.free_space_keyframes);
+  if (dynamic.empty()) return features;
   RemovedPoints removed;
   removed.scan_index = scan_index;
   ScanFeatures kept =
@@ -130,8 +129,12 @@ FrameResult Pipeline::process(const Scan& scan) {
   const Pose T_sweep_motion = since_prev_s > 1.5 * period_s
                                   ? interpolate_motion(odom.T_prev_curr, period_s / since_prev_s)
                                   : odom.T_prev_curr;
+  // The whole sweep de-skewed once: for the features and, at a keyframe, the free-space test of
+  // later keyframes. Empty: no per-point time, the raw points serve.
+  PointCloud deskewed;
   if (config_.frontend.deskew && !scan.time.empty()) {
-    features = frontend_.extract(scan, segmented, T_sweep_motion);
+    deskewed = deskew(scan.points, scan.time, T_sweep_motion, period_s);
+    features = frontend_.place(segmented, deskewed);
     result.times.features_ms += ms_since(lap);
   }
 
@@ -157,14 +160,8 @@ FrameResult Pipeline::process(const Scan& scan) {
   if (keyframe) {
     result.is_keyframe = true;
     // The whole sweep, de-skewed like the features, for the free-space test of later keyframes.
-    PointCloud scan_lidar;
-    if (config_.dynamic_removal.enabled)
-      scan_lidar =
-          config_.frontend.deskew && scan.time.size() == scan.points.size()
-              ? deskew(scan.points, scan.time, T_sweep_motion, frontend_.sensor().scan_period_s)
-              : scan.points;
-    result.loop_closed =
-        add_keyframe(features, scan_lidar, scan_index, scan.timestamp, T_world_lidar, result);
+    result.loop_closed = add_keyframe(features, deskewed.empty() ? scan.points : deskewed,
+                                      scan_index, scan.timestamp, T_world_lidar, result);
     T_world_lidar = keyframes_.back().T_world_lidar;  // corrected if a loop was closed
   }
 
@@ -215,15 +212,30 @@ bool Pipeline::add_keyframe(const ScanFeatures& features, const PointCloud& scan
   }
   // The sub-map follows the new keyframe and any correction of the old ones. The next scan
   // needs it only at its mapping step, so it is built on another thread meanwhile (its front end
-  // and odometry leave most of a second core idle); take_submap() collects it.
-  next_submap_ = std::async(std::launch::async,
-                            [this] { return submap_window_.update(keyframes_, config_.mapping); });
+  // and odometry leave most of a second core idle); take_submap() collects it. The support map
+  // of the next keyframe's dynamic-object removal is built with it: keyframes_ does not change
+  // before that keyframe, so it is the one that keyframe would build.
+  next_submap_ = std::async(std::launch::async, [this] {
+    NextMaps next;
+    next.submap = submap_window_.update(keyframes_, config_.mapping);
+    const DynamicRemovalConfig& dr = config_.dynamic_removal;
+    if (dr.enabled) {
+      const int last = static_cast<int>(keyframes_.size()) - 1;
+      next.support =
+          std::make_unique<KdTree>(merge_keyframes(keyframes_, last - dr.submap_keyframes + 1, last,
+                                                   KeyframeCloud::kLoop, Pose::Identity(), 0.0));
+    }
+    return next;
+  });
   result.times.mapping_ms += ms_since(lap);
   return optimised;
 }
 
 void Pipeline::take_submap() {
-  if (next_submap_.valid()) submap_ = next_submap_.get();
+  if (!next_submap_.valid()) return;
+  NextMaps next = next_submap_.get();
+  submap_ = std::move(next.submap);
+  support_tree_ = std::move(next.support);
 }
 
 Pose Pipeline::trajectory_pose(int scan_index) const {

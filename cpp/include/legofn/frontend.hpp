@@ -46,6 +46,10 @@ class FrontEnd {
   ScanFeatures extract(const Scan& scan, const SegmentedScan& segmented,
                        const Pose& motion_guess = Pose::Identity()) const;
 
+  /// The features of a segmentation of this scan at points_out: the scan's points, in its order,
+  /// as they should be output (e.g. de-skewed once for several uses).
+  ScanFeatures place(const SegmentedScan& segmented, const PointCloud& points_out) const;
+
   const SensorModel& sensor() const { return sensor_; }
   const FrontEndConfig& config() const { return config_; }
 

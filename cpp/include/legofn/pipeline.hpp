@@ -1,6 +1,5 @@
 #pragma once
 
-#include <deque>
 #include <future>
 #include <memory>
 #include <optional>
@@ -110,12 +109,15 @@ class Pipeline {
   PoseGraph graph_;
   std::vector<Keyframe> keyframes_;
   std::unique_ptr<SubMap> submap_;
+  /// Loop clouds of the latest dynamic_removal.submap_keyframes keyframes (world frame), the
+  /// support map of dynamic-object removal; built with the sub-map.
+  std::unique_ptr<KdTree> support_tree_;
   SubMapWindow submap_window_;  // used by the build task only
   std::vector<LoopEvent> loop_events_;
   DynamicObjectFilter dynamic_filter_;
   /// Range images of the latest keyframes' full scans, oldest first, for the free-space test
   /// (the keyframes' own clouds are downsampled and lack what the segmentation dropped).
-  std::deque<PreviousView> previous_views_;
+  std::vector<PreviousView> previous_views_;
   std::vector<RemovedPoints> removed_;
   std::size_t total_dynamic_points_ = 0;
 
@@ -131,7 +133,11 @@ class Pipeline {
   std::optional<double> last_odom_timestamp_s_;  ///< of the last scan that went through odometry
   /// The sub-map with the latest keyframe, built while the next scan goes through the front end
   /// and odometry. Declared last: destroyed (waited for) before what the build reads.
-  std::future<std::unique_ptr<SubMap>> next_submap_;
+  struct NextMaps {
+    std::unique_ptr<SubMap> submap;
+    std::unique_ptr<KdTree> support;  ///< null without dynamic removal
+  };
+  std::future<NextMaps> next_submap_;
 };
 
 }  // namespace legofn
