@@ -5,11 +5,13 @@
 #include <array>
 #include <cmath>
 #include <string>
+#include <tuple>
 #include <utility>
 
 #include "legofn/error.hpp"
 #include "legofn/kdtree.hpp"
 #include "odometry_solver.hpp"
+#include "parallel.hpp"
 
 namespace legofn {
 
@@ -79,13 +81,17 @@ OdometryResult Odometry::update(const ScanFeatures& features,
     if (rows->size() != points->size())
       throw InvalidInput("odometry: " + std::to_string(rows->size()) + " feature rows for " +
                          std::to_string(points->size()) + " feature points");
-  // This scan's targets are built once, here, and serve the next update.
-  auto edges = std::make_unique<Targets>(features.edge_less_sharp, features.edge_less_sharp_row);
-  auto planes = std::make_unique<Targets>(features.planar_less_flat, features.planar_less_flat_row);
+  // This scan's targets are built once, here, and serve the next update: on another thread,
+  // while this update matches against the previous scan's (the two do not depend on each other).
+  using TargetPair = std::pair<std::unique_ptr<Targets>, std::unique_ptr<Targets>>;
+  auto next_targets = detail::run_beside([&features] {
+    return TargetPair{
+        std::make_unique<Targets>(features.edge_less_sharp, features.edge_less_sharp_row),
+        std::make_unique<Targets>(features.planar_less_flat, features.planar_less_flat_row)};
+  });
   OdometryResult result;
   if (!edges_) {
-    edges_ = std::move(edges);
-    planes_ = std::move(planes);
+    std::tie(edges_, planes_) = next_targets.get();
     return result;
   }
   const double max_sq =
@@ -160,8 +166,7 @@ OdometryResult Odometry::update(const ScanFeatures& features,
   result.T_prev_curr = T;
   last_motion_ = T;
   T_odom_lidar_ = T_odom_lidar_ * T;
-  edges_ = std::move(edges);
-  planes_ = std::move(planes);
+  std::tie(edges_, planes_) = next_targets.get();
   return result;
 }
 

@@ -6,6 +6,7 @@
 #include "legofn/error.hpp"
 #include "legofn/registration/align.hpp"
 #include "legofn/voxel_grid.hpp"
+#include "parallel.hpp"
 
 namespace legofn {
 namespace {
@@ -49,24 +50,18 @@ Pipeline::Pipeline(const SensorModel& sensor, const PipelineConfig& config)
         "dynamic_removal.submap_keyframes >= 1 and dynamic_removal.free_space_keyframes >= 1");
 }
 
-ScanFeatures Pipeline::filter_dynamic_objects(const ScanFeatures& features,
-                                              const PointCloud& scan_lidar, int scan_index,
+ScanFeatures Pipeline::filter_dynamic_objects(const ScanFeatures& features, int scan_index,
                                               const Pose& T_world_lidar, FrameResult& result) {
   const DynamicRemovalConfig& dr = config_.dynamic_removal;
   if (!dr.enabled) return features;
-  // The views of earlier keyframes are judged with the poses they had when they were taken.
-  PreviousView current{RangeLookup(frontend_.sensor(), scan_lidar), T_world_lidar};
   std::vector<bool> dynamic;
   if (!keyframes_.empty()) {  // else nothing seen before: no evidence of motion
     // Support: the static map around us, i.e. the (already filtered) loop clouds of the latest
-    // keyframes in the world frame, built with the sub-map (take_submap). Free space: the
-    // earlier keyframes' range images.
+    // keyframes in the world frame. Free space: the earlier keyframes' range images. Both were
+    // built with the sub-map (take_submap).
     dynamic = dynamic_filter_.find_dynamic(features.segmented, features.segmented_label,
                                            T_world_lidar, support_tree_.get(), previous_views_);
   }
-  previous_views_.push_back(std::move(current));
-  if (static_cast<int>(previous_views_.size()) > dr.free_space_keyframes)
-    previous_views_.erase(previous_views_.begin(), previous_views_.end() - dr.free_space_keyframes);
   if (dynamic.empty()) return features;
   RemovedPoints removed;
   removed.scan_index = scan_index;
@@ -160,8 +155,11 @@ FrameResult Pipeline::process(const Scan& scan) {
   if (keyframe) {
     result.is_keyframe = true;
     // The whole sweep, de-skewed like the features, for the free-space test of later keyframes.
-    result.loop_closed = add_keyframe(features, deskewed.empty() ? scan.points : deskewed,
-                                      scan_index, scan.timestamp, T_world_lidar, result);
+    PointCloud scan_lidar;
+    if (config_.dynamic_removal.enabled)
+      scan_lidar = deskewed.empty() ? PointCloud(scan.points) : std::move(deskewed);
+    result.loop_closed = add_keyframe(features, std::move(scan_lidar), scan_index, scan.timestamp,
+                                      T_world_lidar, result);
     T_world_lidar = keyframes_.back().T_world_lidar;  // corrected if a loop was closed
   }
 
@@ -175,12 +173,10 @@ FrameResult Pipeline::process(const Scan& scan) {
   return result;
 }
 
-bool Pipeline::add_keyframe(const ScanFeatures& features, const PointCloud& scan_lidar,
-                            int scan_index, double timestamp_s, const Pose& T_world_lidar,
-                            FrameResult& result) {
+bool Pipeline::add_keyframe(const ScanFeatures& features, PointCloud scan_lidar, int scan_index,
+                            double timestamp_s, const Pose& T_world_lidar, FrameResult& result) {
   auto lap = Clock::now();
-  const ScanFeatures kept =
-      filter_dynamic_objects(features, scan_lidar, scan_index, T_world_lidar, result);
+  const ScanFeatures kept = filter_dynamic_objects(features, scan_index, T_world_lidar, result);
   keyframes_.push_back(
       make_keyframe(kept, scan_index, timestamp_s, T_world_lidar, config_.mapping.keyframes));
   const int node = graph_.add_node(T_world_lidar);
@@ -212,18 +208,22 @@ bool Pipeline::add_keyframe(const ScanFeatures& features, const PointCloud& scan
   }
   // The sub-map follows the new keyframe and any correction of the old ones. The next scan
   // needs it only at its mapping step, so it is built on another thread meanwhile (its front end
-  // and odometry leave most of a second core idle); take_submap() collects it. The support map
-  // of the next keyframe's dynamic-object removal is built with it: keyframes_ does not change
-  // before that keyframe, so it is the one that keyframe would build.
-  next_submap_ = std::async(std::launch::async, [this] {
+  // and odometry leave most of a second core idle); take_submap() collects it. What the next
+  // keyframe's dynamic-object removal reads is built with it: keyframes_ does not change before
+  // that keyframe, so its support map is the one that keyframe would build, and this keyframe's
+  // range image (for the free-space test; with its pose before any loop correction, as the
+  // views of earlier keyframes are judged with the poses they had when they were taken).
+  const bool dynamic_removal = config_.dynamic_removal.enabled;
+  next_submap_ = detail::run_beside([this, dynamic_removal, view_lidar = std::move(scan_lidar),
+                                     T_world_lidar] {
     NextMaps next;
     next.submap = submap_window_.update(keyframes_, config_.mapping);
-    const DynamicRemovalConfig& dr = config_.dynamic_removal;
-    if (dr.enabled) {
+    if (dynamic_removal) {
       const int last = static_cast<int>(keyframes_.size()) - 1;
-      next.support =
-          std::make_unique<KdTree>(merge_keyframes(keyframes_, last - dr.submap_keyframes + 1, last,
-                                                   KeyframeCloud::kLoop, Pose::Identity(), 0.0));
+      const int first = last - config_.dynamic_removal.submap_keyframes + 1;
+      next.support = std::make_unique<KdTree>(
+          merge_keyframes(keyframes_, first, last, KeyframeCloud::kLoop, Pose::Identity(), 0.0));
+      next.view.emplace(PreviousView{RangeLookup(frontend_.sensor(), view_lidar), T_world_lidar});
     }
     return next;
   });
@@ -236,6 +236,12 @@ void Pipeline::take_submap() {
   NextMaps next = next_submap_.get();
   submap_ = std::move(next.submap);
   support_tree_ = std::move(next.support);
+  if (next.view) {
+    previous_views_.push_back(std::move(*next.view));
+    const int keep = config_.dynamic_removal.free_space_keyframes;
+    if (static_cast<int>(previous_views_.size()) > keep)
+      previous_views_.erase(previous_views_.begin(), previous_views_.end() - keep);
+  }
 }
 
 Pose Pipeline::trajectory_pose(int scan_index) const {

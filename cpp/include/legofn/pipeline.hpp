@@ -86,14 +86,13 @@ class Pipeline {
 
  private:
   /// Paper step 2: removes the keyframe's dynamic clusters (and the features on them) before
-  /// they enter the map and loop registration. Call before the keyframe is added; scan_lidar is
-  /// the whole (de-skewed) scan, kept for the free-space test of later keyframes.
-  ScanFeatures filter_dynamic_objects(const ScanFeatures& features, const PointCloud& scan_lidar,
-                                      int scan_index, const Pose& T_world_lidar,
-                                      FrameResult& result);
+  /// they enter the map and loop registration. Call before the keyframe is added.
+  ScanFeatures filter_dynamic_objects(const ScanFeatures& features, int scan_index,
+                                      const Pose& T_world_lidar, FrameResult& result);
   /// Adds the keyframe and its odometry factor; tries a loop and re-optimises on success.
+  /// scan_lidar is the whole (de-skewed) scan, kept for the free-space test of later keyframes.
   /// Returns true when the graph was re-optimised.
-  bool add_keyframe(const ScanFeatures& features, const PointCloud& scan_lidar, int scan_index,
+  bool add_keyframe(const ScanFeatures& features, PointCloud scan_lidar, int scan_index,
                     double timestamp_s, const Pose& T_world_lidar, FrameResult& result);
   /// Waits for the sub-map being built for the latest keyframe (if any) and makes it current.
   /// keyframes_ must not be written before this (the build reads it).
@@ -135,7 +134,8 @@ class Pipeline {
   /// and odometry. Declared last: destroyed (waited for) before what the build reads.
   struct NextMaps {
     std::unique_ptr<SubMap> submap;
-    std::unique_ptr<KdTree> support;  ///< null without dynamic removal
+    std::unique_ptr<KdTree> support;   ///< null without dynamic removal
+    std::optional<PreviousView> view;  ///< the latest keyframe's, with dynamic removal
   };
   std::future<NextMaps> next_submap_;
 };
