@@ -6,6 +6,7 @@
 #include <cmath>
 #include <string>
 #include <tuple>
+#include <type_traits>
 #include <utility>
 
 #include "legofn/error.hpp"
@@ -99,47 +100,67 @@ OdometryResult Odometry::update(const ScanFeatures& features,
   const int gap = config_.max_row_gap;
   const double min_normal_z = std::cos(config_.max_ground_tilt_rad);
 
+  // Each query's match is independent of the others: the searches run in parallel, each
+  // query's result in its own slot, and the matches keep the query order whatever the thread
+  // count (the same sums, so the same estimate).
+  auto gather = [](const PointCloud& queries, auto&& match_one) {
+    using Match = typename std::decay_t<decltype(match_one(Vec3(), std::declval<bool&>()))>;
+    const auto n = static_cast<std::ptrdiff_t>(queries.size());
+    std::vector<Match> all(queries.size());
+    std::vector<char> found(queries.size(), 0);
+#pragma omp parallel for schedule(static) if (n > 128)
+    for (std::ptrdiff_t i = 0; i < n; ++i) {
+      bool ok = false;
+      all[static_cast<std::size_t>(i)] = match_one(queries[static_cast<std::size_t>(i)], ok);
+      found[static_cast<std::size_t>(i)] = ok ? 1 : 0;
+    }
+    std::vector<Match> out;
+    out.reserve(all.size());
+    for (std::size_t i = 0; i < all.size(); ++i)
+      if (found[i]) out.push_back(all[i]);
+    return out;
+  };
   auto plane_matches = [&](const Pose& T) {
-    const auto& queries = features.planar_flat;
-    std::vector<PlaneMatch> out;
-    out.reserve(queries.size());
-    for (const Vec3& q : queries) {
+    return gather(features.planar_flat, [&](const Vec3& q, bool& ok) {
+      PlaneMatch m{q, Vec3::Zero(), 0.0};
       const Vec3 p = T * q;
       std::size_t j;
       double sq;
-      if (!planes_->tree.nearest(p, j, sq) || sq > max_sq) continue;
+      if (!planes_->tree.nearest(p, j, sq) || sq > max_sq) return m;
       const Vec3& a = planes_->points[j];
       const int row = planes_->rows[j];
       Vec3 b = Vec3::Zero(), c = Vec3::Zero();  // zero: GCC 12 -Wmaybe-uninitialized
       if (!planes_->nearest_near_row(p, row, gap, true, a, max_sq, b) ||
           !planes_->nearest_near_row(p, row, gap, false, a, max_sq, c))
-        continue;
+        return m;
       const Vec3 normal = (b - a).cross(c - a);
       // Nearly collinear triples give no reliable normal.
-      if (normal.norm() < 0.1 * (b - a).norm() * (c - a).norm()) continue;
+      if (normal.norm() < 0.1 * (b - a).norm() * (c - a).norm()) return m;
       const Vec3 unit = normal.normalized();
       // Ground queries must meet ground-like planes, not the flank of a trunk near its foot.
-      if (std::abs(unit.z()) < min_normal_z) continue;
-      out.push_back({q, unit, -unit.dot(a)});
-    }
-    return out;
+      if (std::abs(unit.z()) < min_normal_z) return m;
+      m.n = unit;
+      m.d = -unit.dot(a);
+      ok = true;
+      return m;
+    });
   };
   auto line_matches = [&](const Pose& T) {
-    const auto& queries = features.edge_sharp;
-    std::vector<LineMatch> out;
-    out.reserve(queries.size());
-    for (const Vec3& q : queries) {
+    return gather(features.edge_sharp, [&](const Vec3& q, bool& ok) {
+      LineMatch m{q, Vec3::Zero(), Vec3::Zero()};
       const Vec3 p = T * q;
       std::size_t j;
       double sq;
-      if (!edges_->tree.nearest(p, j, sq) || sq > max_sq) continue;
+      if (!edges_->tree.nearest(p, j, sq) || sq > max_sq) return m;
       const Vec3& a = edges_->points[j];
-      Vec3 b;
-      if (!edges_->nearest_near_row(p, edges_->rows[j], gap, false, a, max_sq, b)) continue;
-      if ((b - a).norm() < 1e-3) continue;
-      out.push_back({q, a, (b - a).normalized()});
-    }
-    return out;
+      Vec3 b = Vec3::Zero();
+      if (!edges_->nearest_near_row(p, edges_->rows[j], gap, false, a, max_sq, b)) return m;
+      if ((b - a).norm() < 1e-3) return m;
+      m.a = a;
+      m.u = (b - a).normalized();
+      ok = true;
+      return m;
+    });
   };
 
   Pose T = T_prev_curr_guess                 ? *T_prev_curr_guess
