@@ -101,7 +101,9 @@ std::vector<bool> DynamicObjectFilter::find_dynamic(
   // after a third of their points, and only the remaining candidates pay for the free-space
   // test through every earlier view (most of this stage's time when it ran on every point).
   const auto n = static_cast<std::ptrdiff_t>(points_lidar.size());
-  const double support_sq = config_.support_radius_m * config_.support_radius_m;
+  // Inclusive bound: a point exactly at support_radius_m is support.
+  const double support_sq =
+      std::nextafter(config_.support_radius_m * config_.support_radius_m, HUGE_VAL);
   const bool with_support = submap_world_tree && submap_world_tree->size() > 0;
   std::vector<int> supported(cluster_points.size(), 0), seen(cluster_points.size(), 0);
   auto count = [&](auto&& counts, auto&& done, auto&& vote) {
@@ -130,8 +132,8 @@ std::vector<bool> DynamicObjectFilter::find_dynamic(
     count(supported, past_support, [&](std::size_t i) {
       std::size_t nn;
       double d2;
-      return submap_world_tree->nearest(T_world_lidar * points_lidar[i], nn, d2) &&
-             d2 <= support_sq;
+      return submap_world_tree->knn_within(T_world_lidar * points_lidar[i], 1, support_sq, &nn,
+                                           &d2) == 1;
     });
   }
   count(
@@ -168,10 +170,11 @@ void drop_near(const KdTree& removed_tree, double radius_m, PointCloud& cloud,
                std::vector<int>& rows) {
   const bool with_rows = rows.size() == cloud.size();
   std::size_t kept = 0;
+  const double bound = std::nextafter(radius_m * radius_m, HUGE_VAL);  // inclusive
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     std::size_t nn;
     double d2;
-    if (removed_tree.nearest(cloud[i], nn, d2) && d2 <= radius_m * radius_m) continue;
+    if (removed_tree.knn_within(cloud[i], 1, bound, &nn, &d2) == 1) continue;
     cloud[kept] = cloud[i];
     if (with_rows) rows[kept] = rows[i];
     ++kept;

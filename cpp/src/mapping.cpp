@@ -58,8 +58,10 @@ bool neighbourhood(const KdTree& tree, const PointCloud& map, const Vec3& q,
   std::array<size_t, 16> idx{};
   std::array<double, 16> sq{};
   const size_t k = static_cast<size_t>(std::clamp(config.num_neighbors, 3, 16));
-  n.count = tree.knn(q, k, idx.data(), sq.data());
   const double max_sq = config.max_neighbor_distance_m * config.max_neighbor_distance_m;
+  // Bounded search (inclusive bound): the same k nearest when all are within max_sq, found
+  // faster, and fewer than k otherwise.
+  n.count = tree.knn_within(q, k, std::nextafter(max_sq, HUGE_VAL), idx.data(), sq.data());
   if (n.count < k || sq[n.count - 1] > max_sq) return false;
   n.mean.setZero();
   for (size_t i = 0; i < n.count; ++i) {

@@ -55,7 +55,8 @@ struct Odometry::Targets {
       if (k < 0 || k >= static_cast<int>(row_trees.size()) || (!own_row_only && r == row)) continue;
       std::size_t idx[2];
       double sq[2];
-      const std::size_t n = row_trees[static_cast<std::size_t>(k)]->knn(q, 2, idx, sq);
+      // Bounded by the best so far: the same candidates as the two nearest filtered by it.
+      const std::size_t n = row_trees[static_cast<std::size_t>(k)]->knn_within(q, 2, best, idx, sq);
       for (std::size_t i = 0; i < n; ++i) {
         const Vec3& p = by_row[static_cast<std::size_t>(k)][idx[i]];
         if (sq[i] >= best || p == self) continue;
@@ -97,6 +98,7 @@ OdometryResult Odometry::update(const ScanFeatures& features,
   }
   const double max_sq =
       config_.max_correspondence_distance_m * config_.max_correspondence_distance_m;
+  const double max_sq_inclusive = std::nextafter(max_sq, HUGE_VAL);  // a bounded search
   const int gap = config_.max_row_gap;
   const double min_normal_z = std::cos(config_.max_ground_tilt_rad);
 
@@ -126,7 +128,7 @@ OdometryResult Odometry::update(const ScanFeatures& features,
       const Vec3 p = T * q;
       std::size_t j;
       double sq;
-      if (!planes_->tree.nearest(p, j, sq) || sq > max_sq) return m;
+      if (planes_->tree.knn_within(p, 1, max_sq_inclusive, &j, &sq) != 1) return m;
       const Vec3& a = planes_->points[j];
       const int row = planes_->rows[j];
       Vec3 b = Vec3::Zero(), c = Vec3::Zero();  // zero: GCC 12 -Wmaybe-uninitialized
@@ -151,7 +153,7 @@ OdometryResult Odometry::update(const ScanFeatures& features,
       const Vec3 p = T * q;
       std::size_t j;
       double sq;
-      if (!edges_->tree.nearest(p, j, sq) || sq > max_sq) return m;
+      if (edges_->tree.knn_within(p, 1, max_sq_inclusive, &j, &sq) != 1) return m;
       const Vec3& a = edges_->points[j];
       Vec3 b = Vec3::Zero();
       if (!edges_->nearest_near_row(p, edges_->rows[j], gap, false, a, max_sq, b)) return m;
