@@ -31,7 +31,7 @@ PointCloud deskew(const PointCloud& points, const std::vector<float>& time_s,
   {
     double last_s = std::numeric_limits<double>::quiet_NaN();
     Mat3 R = Mat3::Identity();
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic, 4096)
     for (std::ptrdiff_t k = 0; k < n; ++k) {
       const auto i = static_cast<std::size_t>(k);
       const double s = time_s[i] / scan_period_s;

@@ -110,7 +110,7 @@ std::vector<bool> DynamicObjectFilter::find_dynamic(
 #pragma omp parallel
     {
       std::vector<int> local(cluster_points.size(), 0);
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic, 512)
       for (std::ptrdiff_t k = 0; k < n; ++k) {
         const auto i = static_cast<std::size_t>(k);
         const int label = labels[i];

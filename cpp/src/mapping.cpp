@@ -126,7 +126,7 @@ std::vector<Correspondence> find_correspondences(const PointCloud& points_lidar,
   const auto n = static_cast<std::ptrdiff_t>(points_lidar.size());
   std::vector<Correspondence> all(points_lidar.size());
   std::vector<char> found(points_lidar.size(), 0);
-#pragma omp parallel for schedule(static) if (n > 256)
+#pragma omp parallel for schedule(dynamic, 64) if (n > 256)
   for (std::ptrdiff_t i = 0; i < n; ++i) {
     const auto k = static_cast<size_t>(i);
     all[k].p_lidar = points_lidar[k];

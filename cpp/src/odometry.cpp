@@ -110,7 +110,7 @@ OdometryResult Odometry::update(const ScanFeatures& features,
     const auto n = static_cast<std::ptrdiff_t>(queries.size());
     std::vector<Match> all(queries.size());
     std::vector<char> found(queries.size(), 0);
-#pragma omp parallel for schedule(static) if (n > 128)
+#pragma omp parallel for schedule(dynamic, 64) if (n > 128)
     for (std::ptrdiff_t i = 0; i < n; ++i) {
       bool ok = false;
       all[static_cast<std::size_t>(i)] = match_one(queries[static_cast<std::size_t>(i)], ok);

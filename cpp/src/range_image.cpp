@@ -69,34 +69,49 @@ RangeImage project_to_range_image(const Scan& scan, const SensorModel& sensor,
   const double cols_per_rad = image.cols / (2.0 * M_PI);
   const BeamLookup beams(sensor.vertical_angles_rad, config.elevation_tolerance_rad);
 
-  for (std::size_t i = 0; i < n; ++i) {
+  // Each point's pixel is independent of the others (the costly part: atan2 per point), so
+  // they are found in parallel; the pixels are then filled in point order, as one loop would.
+  constexpr int kDropped = -1, kBadRing = -2;
+  std::vector<int> pixel_of(n);
+  std::vector<double> range_of(n);
+  const auto count = static_cast<std::ptrdiff_t>(n);
+#pragma omp parallel for schedule(static) if (count > 16384)
+  for (std::ptrdiff_t k = 0; k < count; ++k) {
+    const auto i = static_cast<std::size_t>(k);
     const Vec3& p = scan.points[i];
     const double range = p.norm();
-    if (!std::isfinite(range) || range < sensor.min_range_m || range > sensor.max_range_m) {
-      ++image.num_dropped_invalid;
-      continue;
-    }
+    range_of[i] = range;
+    pixel_of[i] = kDropped;
+    if (!std::isfinite(range) || range < sensor.min_range_m || range > sensor.max_range_m) continue;
     int row;
     if (!scan.ring.empty()) {
       row = scan.ring[i];
-      if (row < 0 || row >= image.rows)
-        throw InvalidInput("scan: ring " + std::to_string(row) + " outside the " +
-                           std::to_string(image.rows) + " beams of sensor '" + sensor.name + "'");
-    } else {
-      row = beams.row(p.z() / range);
-      if (row < 0) {
-        ++image.num_dropped_invalid;
+      if (row < 0 || row >= image.rows) {
+        pixel_of[i] = kBadRing;
         continue;
       }
+    } else {
+      row = beams.row(p.z() / range);
+      if (row < 0) continue;
     }
     // Single precision is ample for the azimuth (1e-7 rad against bins of 1e-3) and faster.
     const float azimuth = std::atan2(static_cast<float>(p.y()), static_cast<float>(p.x()));
     int col = static_cast<int>((azimuth + M_PI) * cols_per_rad);
     col = std::clamp(col, 0, image.cols - 1);  // azimuth == pi exactly
-    const auto px = static_cast<std::size_t>(image.pixel(row, col));
-    if (image.point_index[px] >= 0 && image.range_m[px] <= range) continue;
+    pixel_of[i] = image.pixel(row, col);
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (pixel_of[i] == kBadRing)
+      throw InvalidInput("scan: ring " + std::to_string(scan.ring[i]) + " outside the " +
+                         std::to_string(image.rows) + " beams of sensor '" + sensor.name + "'");
+    if (pixel_of[i] == kDropped) {
+      ++image.num_dropped_invalid;
+      continue;
+    }
+    const auto px = static_cast<std::size_t>(pixel_of[i]);
+    if (image.point_index[px] >= 0 && image.range_m[px] <= range_of[i]) continue;
     image.point_index[px] = static_cast<int>(i);
-    image.range_m[px] = static_cast<float>(range);
+    image.range_m[px] = static_cast<float>(range_of[i]);
   }
   return image;
 }
