@@ -94,7 +94,8 @@ class Pipeline {
   /// Returns true when the graph was re-optimised.
   bool add_keyframe(const ScanFeatures& features, PointCloud scan_lidar, int scan_index,
                     double timestamp_s, const Pose& T_world_lidar, FrameResult& result);
-  /// Waits for the sub-map being built for the latest keyframe (if any) and makes it current.
+  /// Waits for the sub-map being built for the latest keyframe (if any) and makes it current,
+  /// with the dynamic-removal support map and that keyframe's range image (free-space views).
   /// keyframes_ must not be written before this (the build reads it).
   void take_submap();
   void record_pose(const Pose& T_world_lidar);
