@@ -1,6 +1,5 @@
 #pragma once
 
-#include <deque>
 #include <future>
 #include <memory>
 #include <optional>
@@ -87,16 +86,16 @@ class Pipeline {
 
  private:
   /// Paper step 2: removes the keyframe's dynamic clusters (and the features on them) before
-  /// they enter the map and loop registration. Call before the keyframe is added; scan_lidar is
-  /// the whole (de-skewed) scan, kept for the free-space test of later keyframes.
-  ScanFeatures filter_dynamic_objects(const ScanFeatures& features, const PointCloud& scan_lidar,
-                                      int scan_index, const Pose& T_world_lidar,
-                                      FrameResult& result);
+  /// they enter the map and loop registration. Call before the keyframe is added.
+  ScanFeatures filter_dynamic_objects(const ScanFeatures& features, int scan_index,
+                                      const Pose& T_world_lidar, FrameResult& result);
   /// Adds the keyframe and its odometry factor; tries a loop and re-optimises on success.
+  /// scan_lidar is the whole (de-skewed) scan, kept for the free-space test of later keyframes.
   /// Returns true when the graph was re-optimised.
-  bool add_keyframe(const ScanFeatures& features, const PointCloud& scan_lidar, int scan_index,
+  bool add_keyframe(const ScanFeatures& features, PointCloud scan_lidar, int scan_index,
                     double timestamp_s, const Pose& T_world_lidar, FrameResult& result);
-  /// Waits for the sub-map being built for the latest keyframe (if any) and makes it current.
+  /// Waits for the sub-map being built for the latest keyframe (if any) and makes it current,
+  /// with the dynamic-removal support map and that keyframe's range image (free-space views).
   /// keyframes_ must not be written before this (the build reads it).
   void take_submap();
   void record_pose(const Pose& T_world_lidar);
@@ -110,12 +109,15 @@ class Pipeline {
   PoseGraph graph_;
   std::vector<Keyframe> keyframes_;
   std::unique_ptr<SubMap> submap_;
+  /// Loop clouds of the latest dynamic_removal.submap_keyframes keyframes (world frame), the
+  /// support map of dynamic-object removal; built with the sub-map.
+  std::unique_ptr<KdTree> support_tree_;
   SubMapWindow submap_window_;  // used by the build task only
   std::vector<LoopEvent> loop_events_;
   DynamicObjectFilter dynamic_filter_;
   /// Range images of the latest keyframes' full scans, oldest first, for the free-space test
   /// (the keyframes' own clouds are downsampled and lack what the segmentation dropped).
-  std::deque<PreviousView> previous_views_;
+  std::vector<PreviousView> previous_views_;
   std::vector<RemovedPoints> removed_;
   std::size_t total_dynamic_points_ = 0;
 
@@ -131,7 +133,12 @@ class Pipeline {
   std::optional<double> last_odom_timestamp_s_;  ///< of the last scan that went through odometry
   /// The sub-map with the latest keyframe, built while the next scan goes through the front end
   /// and odometry. Declared last: destroyed (waited for) before what the build reads.
-  std::future<std::unique_ptr<SubMap>> next_submap_;
+  struct NextMaps {
+    std::unique_ptr<SubMap> submap;
+    std::unique_ptr<KdTree> support;   ///< null without dynamic removal
+    std::optional<PreviousView> view;  ///< the latest keyframe's, with dynamic removal
+  };
+  std::future<NextMaps> next_submap_;
 };
 
 }  // namespace legofn
