@@ -61,8 +61,10 @@ dynamic_removal:
 # within descriptor_max_distance, for drift beyond the radius. Each is registered against the
 # keyframes around it (older than time_gap_s) and accepted under fitness_gate_m2,
 # min_inlier_ratio, min_overlap_ratio (share within overlap_distance_m), when the registered
-# scans are at most max_loop_distance_m apart (a revisit, not the next aisle), and when it moves
-# the estimate by at most agreement_allowance_m + agreement_drift_ratio * distance travelled.
+# scans are at most max_loop_distance_m apart (a revisit, not the next aisle), when the
+# registration ends at most max_guess_correction_m from its guess (a longer slide along repeated
+# rows ends on an alias), and when it moves the estimate by at most agreement_allowance_m +
+# agreement_drift_ratio * distance travelled.
 # Loop factors carry the registration's Hessian, scaled down so that no direction is more certain
 # than information_min_sigma_translation_m / information_min_sigma_rotation_rad.
 # fn_gicp_polish: fn ends with a GICP pass from NDT's result (false: the paper's fn exactly).
@@ -76,6 +78,7 @@ loop:
   information_min_sigma_rotation_rad: 0.005
   information_min_sigma_translation_m: 0.05
   max_correspondence_distance_m: 2.0
+  max_guess_correction_m: 2.0
   max_iterations: 64
   max_loop_distance_m: 3.0
   method: fn

@@ -51,7 +51,8 @@ double overlap_ratio(const PointCloud& source, const PointCloud& target,
 }  // namespace
 
 std::string LoopCloser::rejection(const registration::RegistrationResult& r,
-                                  std::size_t source_size, double overlap, double correction_m,
+                                  std::size_t source_size, double overlap,
+                                  double guess_correction_m, double correction_m,
                                   double allowed_m) const {
   const double inlier_ratio = static_cast<double>(r.num_inliers) / static_cast<double>(source_size);
   if (!r.converged) return "registration did not converge";
@@ -65,6 +66,9 @@ std::string LoopCloser::rejection(const registration::RegistrationResult& r,
   if (distance_m > config_.max_loop_distance_m)
     return format("not a revisit: scans %.2f m apart > %.2f m", distance_m,
                   config_.max_loop_distance_m);
+  if (guess_correction_m > config_.max_guess_correction_m)
+    return format("slid %.2f m from its guess > %.2f m (an alias of repeated structure)",
+                  guess_correction_m, config_.max_guess_correction_m);
   if (correction_m > allowed_m)
     return format("disagrees with odometry: correction %.2f m > allowed %.2f m", correction_m,
                   allowed_m);
@@ -112,6 +116,8 @@ LoopCloser::LoopCloser(const LoopConfig& config, RegisterFn register_fn)
   if (config_.agreement_allowance_m < 0.0 || config_.agreement_drift_ratio < 0.0)
     throw InvalidInput(
         "loop closure: agreement_allowance_m and agreement_drift_ratio must be >= 0");
+  if (config_.max_guess_correction_m <= 0.0)
+    throw InvalidInput("loop closure: max_guess_correction_m must be positive");
 }
 
 std::vector<LoopCloser::Candidate> LoopCloser::find_candidates(
@@ -223,7 +229,10 @@ LoopAttempt LoopCloser::register_candidate(const std::vector<Keyframe>& keyframe
           config_.agreement_drift_ratio * travelled_m(keyframes, candidate.match, query);
       const double overlap =
           overlap_ratio(q.loop_cloud, target, r.T_target_source, config_.overlap_distance_m);
-      ev.reason = rejection(r, q.loop_cloud.size(), overlap, correction_m, allowed_m);
+      const double guess_correction_m =
+          (candidate.T_match_query_guess.inverse() * r.T_target_source).translation().norm();
+      ev.reason =
+          rejection(r, q.loop_cloud.size(), overlap, guess_correction_m, correction_m, allowed_m);
       ev.accepted = ev.reason.empty();
       if (ev.accepted) {
         ev.reason = format("fitness %.3f m^2 < gate %.3f", r.fitness, config_.fitness_gate_m2) +

@@ -164,6 +164,7 @@ TEST(LoopCloser, OdometryAgreementRejectsAWildlyWrongRegistration) {
   // The liar's claim is judged by odometry agreement alone.
   config.min_overlap_ratio = 0.0;
   config.max_loop_distance_m = 100.0;
+  config.max_guess_correction_m = 100.0;
   LoopCloser closer(config, liar);
   const auto attempts = closer.try_close(kfs, query);
   ASSERT_EQ(attempts.size(), 1u);

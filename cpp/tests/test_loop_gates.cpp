@@ -115,5 +115,41 @@ TEST(LoopGates, AcceptedLoopsCarryTheTrueRelativePoseWrongCandidatesAreRejected)
   }
 }
 
+// A registration that ends a tree spacing (2.5 m) along the row from its guess has slid onto an
+// alias: rejected by the slide gate alone (the other gates are opened for the test double); the
+// same claim 1.5 m from the guess, within the correspondence distance, passes.
+TEST(LoopGates, ARegistrationThatSlidFarFromItsGuessIsRejected) {
+  std::mt19937 rng(12);
+  const PointCloud world = orchard(rng);
+  std::vector<Keyframe> kfs;
+  for (int i = 0; i <= 20; ++i)
+    kfs.push_back(observe(world, at(-10.0 + i, 0.5 * kRowSpacingM, 0.0), i, i));
+  kfs.push_back(observe(world, at(0.0, 0.5 * kRowSpacingM, 0.0), 1000, 100.0));
+  const int query = static_cast<int>(kfs.size()) - 1;
+  for (const double slide_m : {2.5, 1.5}) {
+    const RegisterFn slider = [slide_m](const PointCloud& s, const PointCloud&,
+                                        const registration::RegistrationOptions& o) {
+      registration::RegistrationResult r;
+      r.converged = true;
+      r.T_target_source = o.T_target_source_guess;
+      r.T_target_source.translation() += Vec3(slide_m, 0.0, 0.0);
+      r.fitness = 0.01;
+      r.num_inliers = s.size();
+      return r;
+    };
+    LoopConfig config;
+    config.min_overlap_ratio = 0.0;
+    config.agreement_drift_ratio = 1.0;
+    LoopCloser closer(config, slider);
+    const auto attempts = closer.try_close(kfs, query);
+    ASSERT_EQ(attempts.size(), 1u) << slide_m;
+    const LoopEvent& ev = attempts.front().event;
+    EXPECT_EQ(ev.accepted, slide_m < config.max_guess_correction_m) << slide_m << ": " << ev.reason;
+    if (!ev.accepted) {
+      EXPECT_NE(ev.reason.find("slid 2.50 m"), std::string::npos) << ev.reason;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace legofn

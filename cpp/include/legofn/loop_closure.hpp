@@ -39,6 +39,17 @@ struct LoopConfig {
   /// between): those views see opposite faces of the row's canopy, and their registration is
   /// off by 0.5-0.8 m (measured on scene3), a wrong constraint. 3 m: under one row spacing.
   double max_loop_distance_m = 3.0;
+  /// and the registration ends at most this far (translation) from where it started: the
+  /// candidate's guess (odometry's relative pose for a distance candidate, "same place" for a
+  /// descriptor one). Correspondences are searched within max_correspondence_distance_m of the
+  /// guess; a registration that ends farther away than that has none of its first
+  /// correspondences left: it slid along the scene, and where the structure repeats (tree rows,
+  /// tree spacing along a row) it stops on an alias that fits as well as the truth. Measured on
+  /// the full simulated farm (1.4 km): the first false loop slid 4.3 m from odometry's guess
+  /// onto the neighbouring aisle and, enforced, made the next six agree with it; the true loops
+  /// of scene1, scene3 and scene2 moved at most 0.44 m. Drift beyond this is the job of a later
+  /// loop (each one corrects the estimate the next one starts from), not of one long slide.
+  double max_guess_correction_m = 2.0;
   double max_correspondence_distance_m = 2.0;
   int max_iterations = 64;
   /// fn only: end with a GICP pass from NDT's result (registration::FnOptions::gicp_polish);
@@ -120,7 +131,8 @@ class LoopCloser {
                                  const Candidate& candidate) const;
   /// Why a registration result fails the gates; empty when it passes.
   std::string rejection(const registration::RegistrationResult& r, std::size_t source_size,
-                        double overlap_ratio, double correction_m, double allowed_m) const;
+                        double overlap_ratio, double guess_correction_m, double correction_m,
+                        double allowed_m) const;
   LoopConstraint constraint(const registration::RegistrationResult& r, int query, int match) const;
 
   LoopConfig config_;
