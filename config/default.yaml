@@ -64,7 +64,9 @@ dynamic_removal:
 # scans are at most max_loop_distance_m apart (a revisit, not the next aisle), when the
 # registration ends at most max_guess_correction_m from its guess (a longer slide along repeated
 # rows ends on an alias), and when it moves the estimate by at most agreement_allowance_m +
-# agreement_drift_ratio * distance travelled.
+# agreement_drift_ratio * distance travelled. Uniqueness: re-registered from +-uniqueness_shift_m
+# along x and y, no other converged fit over uniqueness_distinct_m away may reach
+# uniqueness_overlap_ratio of its overlap (a repeated scene: ambiguous).
 # Loop factors carry the registration's Hessian, scaled down so that no direction is more certain
 # than information_min_sigma_translation_m / information_min_sigma_rotation_rad.
 # fn_gicp_polish: fn ends with a GICP pass from NDT's result (false: the paper's fn exactly).
@@ -96,6 +98,9 @@ loop:
   search_radius_m: 7.0
   target_half_window: 25
   target_voxel_m: 0.4
+  uniqueness_distinct_m: 1.0
+  uniqueness_overlap_ratio: 0.9
+  uniqueness_shift_m: 2.0
   time_gap_s: 30.0
   use_registration_information: true
 

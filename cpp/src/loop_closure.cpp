@@ -75,6 +75,32 @@ std::string LoopCloser::rejection(const registration::RegistrationResult& r,
   return "";
 }
 
+std::string LoopCloser::ambiguity(const PointCloud& source, const PointCloud& target,
+                                  const registration::RegistrationOptions& options,
+                                  const registration::RegistrationResult& accepted,
+                                  double overlap) const {
+  const double s = config_.uniqueness_shift_m;
+  if (s <= 0.0) return "";
+  double best_overlap = 0.0, best_away_m = 0.0;
+  for (const Vec3& shift : {Vec3(s, 0, 0), Vec3(-s, 0, 0), Vec3(0, s, 0), Vec3(0, -s, 0)}) {
+    registration::RegistrationOptions o = options;
+    o.T_target_source_guess = accepted.T_target_source;
+    o.T_target_source_guess.translation() += shift;
+    const registration::RegistrationResult r = register_(source, target, o);
+    const double away_m =
+        (r.T_target_source.translation() - accepted.T_target_source.translation()).norm();
+    if (!r.converged || r.fitness >= config_.fitness_gate_m2 ||
+        away_m < config_.uniqueness_distinct_m)
+      continue;
+    const double o2 = overlap_ratio(source, target, r.T_target_source, config_.overlap_distance_m);
+    if (o2 > best_overlap) best_overlap = o2, best_away_m = away_m;
+  }
+  if (best_away_m > 0.0 && best_overlap >= config_.uniqueness_overlap_ratio * overlap)
+    return format("ambiguous: a fit %.2f m away has overlap %.2f", best_away_m, best_overlap) +
+           format(" (accepted %.2f)", overlap, 0.0);
+  return "";
+}
+
 LoopConstraint LoopCloser::constraint(const registration::RegistrationResult& r, int query,
                                       int match) const {
   LoopConstraint c;
@@ -116,6 +142,9 @@ LoopCloser::LoopCloser(const LoopConfig& config, RegisterFn register_fn)
   if (config_.agreement_allowance_m < 0.0 || config_.agreement_drift_ratio < 0.0)
     throw InvalidInput(
         "loop closure: agreement_allowance_m and agreement_drift_ratio must be >= 0");
+  if (config_.uniqueness_shift_m < 0.0 || config_.uniqueness_distinct_m < 0.0 ||
+      config_.uniqueness_overlap_ratio < 0.0)
+    throw InvalidInput("loop closure: uniqueness_* must be >= 0");
   if (config_.max_guess_correction_m <= 0.0)
     throw InvalidInput("loop closure: max_guess_correction_m must be positive");
 }
@@ -233,6 +262,7 @@ LoopAttempt LoopCloser::register_candidate(const std::vector<Keyframe>& keyframe
           (candidate.T_match_query_guess.inverse() * r.T_target_source).translation().norm();
       ev.reason =
           rejection(r, q.loop_cloud.size(), overlap, guess_correction_m, correction_m, allowed_m);
+      if (ev.reason.empty()) ev.reason = ambiguity(q.loop_cloud, target, options, r, overlap);
       ev.accepted = ev.reason.empty();
       if (ev.accepted) {
         ev.reason = format("fitness %.3f m^2 < gate %.3f", r.fitness, config_.fitness_gate_m2) +

@@ -119,6 +119,7 @@ TEST(LoopCloser, RegistersAgainstTargetSubMapAndGatesOnFitness) {
   ASSERT_TRUE(match.has_value());
   T_true = w.truth[*match].inverse() * w.truth[query];
   const auto attempts = closer.try_close(kfs, query);
+  const int calls_first = calls;  // the registration and the uniqueness test's re-runs
   ASSERT_EQ(attempts.size(), 1u);
   const LoopAttempt& attempt = attempts.front();
   EXPECT_TRUE(attempt.event.accepted) << attempt.event.reason;
@@ -130,7 +131,7 @@ TEST(LoopCloser, RegistersAgainstTargetSubMapAndGatesOnFitness) {
 
   // Within min_interval_s of the last attempt: no new attempt.
   EXPECT_TRUE(closer.try_close(kfs, query).empty());
-  EXPECT_EQ(calls, 1);
+  EXPECT_EQ(calls, calls_first);
 
   // A wrong answer scores a high fitness and is rejected, with the reason.
   LoopCloser closer2(config, oracle);
@@ -212,10 +213,10 @@ TEST(LoopCloser, DescriptorFindsTheRevisitUnderDriftBeyondTheRadius) {
       match = i;
   // Oracle registration: the true answer, scored honestly against the target it was given
   // (a target around the wrong keyframe fails the fitness gate).
-  Pose guess = Pose::Identity();
+  std::vector<Pose> guesses;  // the first is the candidate's; then the uniqueness re-runs
   RegisterFn oracle = [&](const PointCloud& src, const PointCloud& tgt,
                           const registration::RegistrationOptions& opt) {
-    guess = opt.T_target_source_guess;
+    guesses.push_back(opt.T_target_source_guess);
     registration::RegistrationResult r;
     r.converged = true;
     r.T_target_source = w.truth[match].inverse() * w.truth[query];
@@ -229,8 +230,11 @@ TEST(LoopCloser, DescriptorFindsTheRevisitUnderDriftBeyondTheRadius) {
   for (const std::string candidates : {"descriptor", "both"}) {
     config.candidates = candidates;
     LoopCloser closer(config, oracle);
+    guesses.clear();
     const auto attempts = closer.try_close(kfs, query);
     ASSERT_EQ(attempts.size(), 1u) << candidates;
+    ASSERT_FALSE(guesses.empty());
+    const Pose guess = guesses.front();
     const LoopEvent& ev = attempts.front().event;
     EXPECT_EQ(ev.candidate, "descriptor");
     EXPECT_EQ(ev.match_scan, match) << ev.reason;

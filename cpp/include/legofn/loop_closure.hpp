@@ -50,6 +50,16 @@ struct LoopConfig {
   /// of scene1, scene3 and scene2 moved at most 0.44 m. Drift beyond this is the job of a later
   /// loop (each one corrects the estimate the next one starts from), not of one long slide.
   double max_guess_correction_m = 2.0;
+  /// Uniqueness (aliasing): a loop that passed every gate is registered again from its pose
+  /// shifted by +-uniqueness_shift_m along the match frame's x and y (along and across the
+  /// aisle when the robot drives along it). A start that far off still reaches the true fit's
+  /// basin when it is the only one (correspondences up to max_correspondence_distance_m); a run
+  /// that ends over uniqueness_distinct_m away, under the fitness gate, with an overlap of at
+  /// least uniqueness_overlap_ratio times the accepted one's, is a second fit as good: the
+  /// scene repeats, the loop is ambiguous and rejected. 0 shift disables the test.
+  double uniqueness_shift_m = 2.0;
+  double uniqueness_distinct_m = 1.0;
+  double uniqueness_overlap_ratio = 0.9;
   double max_correspondence_distance_m = 2.0;
   int max_iterations = 64;
   /// fn only: end with a GICP pass from NDT's result (registration::FnOptions::gicp_polish);
@@ -133,6 +143,10 @@ class LoopCloser {
   std::string rejection(const registration::RegistrationResult& r, std::size_t source_size,
                         double overlap_ratio, double guess_correction_m, double correction_m,
                         double allowed_m) const;
+  /// The uniqueness test: why the accepted fit is ambiguous (a second one as good), or empty.
+  std::string ambiguity(const PointCloud& source, const PointCloud& target,
+                        const registration::RegistrationOptions& options,
+                        const registration::RegistrationResult& accepted, double overlap) const;
   LoopConstraint constraint(const registration::RegistrationResult& r, int query, int match) const;
 
   LoopConfig config_;
