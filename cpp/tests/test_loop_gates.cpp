@@ -151,5 +151,48 @@ TEST(LoopGates, ARegistrationThatSlidFarFromItsGuessIsRejected) {
   }
 }
 
+// The uniqueness test on an exactly periodic orchard (trees every 2 m, identical): the fit one
+// tree over is as good as the true one. A registration that lands there when started 2 m off
+// along the row makes the loop ambiguous; one that always returns to the true fit does not.
+TEST(LoopGates, AnAmbiguousFitOneTreeOverIsRejected) {
+  PointCloud world;
+  for (int row = -3; row <= 3; ++row)
+    for (double x = -40.0; x <= 40.0; x += 2.0)
+      for (int k = 0; k < 24; ++k) {
+        const double a = 2.0 * M_PI * k / 12.0;
+        world.push_back(Vec3(x + 0.6 * std::cos(a), row * kRowSpacingM + 0.6 * std::sin(a),
+                             k < 12 ? 1.5 : 2.5));
+      }
+  std::vector<Keyframe> kfs;
+  for (int i = 0; i <= 20; ++i)
+    kfs.push_back(observe(world, at(-10.0 + i, 0.5 * kRowSpacingM, 0.0), i, i));
+  const Pose truth = at(0.0, 0.5 * kRowSpacingM, 0.0);
+  kfs.push_back(observe(world, truth, 1000, 100.0));
+  const int query = static_cast<int>(kfs.size()) - 1;
+  const Pose T_true = kfs[10].T_world_lidar.inverse() * truth;  // keyframe 10 is at the truth
+  for (const bool aliased : {true, false}) {
+    const RegisterFn reg = [&](const PointCloud& s, const PointCloud&,
+                               const registration::RegistrationOptions& o) {
+      registration::RegistrationResult r;
+      r.converged = true;
+      r.T_target_source = T_true;
+      const double along_m = o.T_target_source_guess.translation().x() - T_true.translation().x();
+      if (aliased && std::abs(along_m) > 1.0)  // the nearest tree-spacing alias of the start
+        r.T_target_source.translation().x() += 2.0 * std::round(along_m / 2.0);
+      r.fitness = 0.01;
+      r.num_inliers = s.size();
+      return r;
+    };
+    LoopCloser closer(LoopConfig{}, reg);
+    const auto attempts = closer.try_close(kfs, query);
+    ASSERT_EQ(attempts.size(), 1u);
+    const LoopEvent& ev = attempts.front().event;
+    EXPECT_EQ(ev.accepted, !aliased) << ev.reason;
+    if (aliased) {
+      EXPECT_NE(ev.reason.find("ambiguous"), std::string::npos) << ev.reason;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace legofn
