@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 
 #include <Eigen/Eigenvalues>
 
@@ -200,14 +201,21 @@ std::vector<LoopAttempt> LoopCloser::try_close(const std::vector<Keyframe>& keyf
   last_attempt_s_ = q.timestamp_s;
   std::vector<LoopAttempt> attempts;
   for (const Candidate& c : candidates) {
-    attempts.push_back(register_candidate(keyframes, query, c));
+    // A place whose sub-map already gave two fits as good (ambiguous) is aliased for every
+    // query: the four re-runs of one loop can miss the second fit, the place does not change.
+    int aliased = -1;
+    for (const int a : aliased_matches_)
+      if (std::abs(a - c.match) <= config_.target_half_window) aliased = a;
+    attempts.push_back(register_candidate(keyframes, query, c, aliased));
+    if (attempts.back().event.reason.find("ambiguous: a fit") != std::string::npos)
+      aliased_matches_.push_back(c.match);
     if (attempts.back().event.accepted) break;
   }
   return attempts;
 }
 
 LoopAttempt LoopCloser::register_candidate(const std::vector<Keyframe>& keyframes, int query,
-                                           const Candidate& candidate) const {
+                                           const Candidate& candidate, int aliased) const {
   const auto start = std::chrono::steady_clock::now();
   const Keyframe& q = keyframes[static_cast<size_t>(query)];
   const Keyframe& m = keyframes[static_cast<size_t>(candidate.match)];
@@ -262,6 +270,10 @@ LoopAttempt LoopCloser::register_candidate(const std::vector<Keyframe>& keyframe
           (candidate.T_match_query_guess.inverse() * r.T_target_source).translation().norm();
       ev.reason =
           rejection(r, q.loop_cloud.size(), overlap, guess_correction_m, correction_m, allowed_m);
+      if (ev.reason.empty() && aliased >= 0)
+        ev.reason = format("ambiguous place: keyframe %.0f, %.0f keyframes away, had two fits",
+                           static_cast<double>(keyframes[static_cast<size_t>(aliased)].scan_index),
+                           static_cast<double>(std::abs(aliased - candidate.match)));
       if (ev.reason.empty()) ev.reason = ambiguity(q.loop_cloud, target, options, r, overlap);
       ev.accepted = ev.reason.empty();
       if (ev.accepted) {

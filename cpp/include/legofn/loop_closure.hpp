@@ -56,7 +56,9 @@ struct LoopConfig {
   /// basin when it is the only one (correspondences up to max_correspondence_distance_m); a run
   /// that ends over uniqueness_distinct_m away, under the fitness gate, with an overlap of at
   /// least uniqueness_overlap_ratio times the accepted one's, is a second fit as good: the
-  /// scene repeats, the loop is ambiguous and rejected. 0 shift disables the test.
+  /// scene repeats, the loop is ambiguous and rejected; and so is every later loop whose match
+  /// lies within target_half_window keyframes of it (its sub-map overlaps the aliased one; four
+  /// re-runs can miss the second fit, the place stays aliased). 0 shift disables the test.
   double uniqueness_shift_m = 2.0;
   double uniqueness_distinct_m = 1.0;
   double uniqueness_overlap_ratio = 0.9;
@@ -137,8 +139,9 @@ class LoopCloser {
   };
   std::vector<Candidate> find_candidates(const std::vector<Keyframe>& keyframes, int query);
   /// The one register-and-gate path every candidate goes through.
+  /// aliased: a keyframe within target_half_window of the match whose loop was ambiguous, or -1.
   LoopAttempt register_candidate(const std::vector<Keyframe>& keyframes, int query,
-                                 const Candidate& candidate) const;
+                                 const Candidate& candidate, int aliased) const;
   /// Why a registration result fails the gates; empty when it passes.
   std::string rejection(const registration::RegistrationResult& r, std::size_t source_size,
                         double overlap_ratio, double guess_correction_m, double correction_m,
@@ -153,6 +156,7 @@ class LoopCloser {
   RegisterFn register_;
   ScanContextDatabase descriptors_;  ///< one entry per keyframe, same index
   std::optional<double> last_attempt_s_;
+  std::vector<int> aliased_matches_;  ///< match keyframes of ambiguous loops (aliased places)
 };
 
 }  // namespace legofn
