@@ -170,28 +170,39 @@ TEST(LoopGates, AnAmbiguousFitOneTreeOverIsRejected) {
   kfs.push_back(observe(world, truth, 1000, 100.0));
   const int query = static_cast<int>(kfs.size()) - 1;
   const Pose T_true = kfs[10].T_world_lidar.inverse() * truth;  // keyframe 10 is at the truth
-  for (const bool aliased : {true, false}) {
-    const RegisterFn reg = [&](const PointCloud& s, const PointCloud&,
-                               const registration::RegistrationOptions& o) {
-      registration::RegistrationResult r;
-      r.converged = true;
-      r.T_target_source = T_true;
-      const double along_m = o.T_target_source_guess.translation().x() - T_true.translation().x();
-      if (aliased && std::abs(along_m) > 1.0)  // the nearest tree-spacing alias of the start
-        r.T_target_source.translation().x() += 2.0 * std::round(along_m / 2.0);
-      r.fitness = 0.01;
-      r.num_inliers = s.size();
-      return r;
-    };
-    LoopCloser closer(LoopConfig{}, reg);
+  bool aliased = false;
+  const RegisterFn reg = [&](const PointCloud& s, const PointCloud&,
+                             const registration::RegistrationOptions& o) {
+    registration::RegistrationResult r;
+    r.converged = true;
+    r.T_target_source = T_true;
+    const double along_m = o.T_target_source_guess.translation().x() - T_true.translation().x();
+    if (aliased && std::abs(along_m) > 1.0)  // the nearest tree-spacing alias of the start
+      r.T_target_source.translation().x() += 2.0 * std::round(along_m / 2.0);
+    r.fitness = 0.01;
+    r.num_inliers = s.size();
+    return r;
+  };
+  const auto attempt = [&](LoopCloser& closer, double t_s) {
+    kfs.back().timestamp_s = t_s;
     const auto attempts = closer.try_close(kfs, query);
-    ASSERT_EQ(attempts.size(), 1u);
-    const LoopEvent& ev = attempts.front().event;
-    EXPECT_EQ(ev.accepted, !aliased) << ev.reason;
-    if (aliased) {
-      EXPECT_NE(ev.reason.find("ambiguous"), std::string::npos) << ev.reason;
-    }
-  }
+    EXPECT_EQ(attempts.size(), 1u);
+    return attempts.empty() ? LoopEvent{} : attempts.front().event;
+  };
+  LoopCloser unique(LoopConfig{}, reg);
+  const LoopEvent ok = attempt(unique, 100.0);
+  EXPECT_TRUE(ok.accepted) << ok.reason;
+
+  LoopCloser closer(LoopConfig{}, reg);
+  aliased = true;
+  const LoopEvent bad = attempt(closer, 100.0);
+  EXPECT_FALSE(bad.accepted);
+  EXPECT_NE(bad.reason.find("ambiguous: a fit"), std::string::npos) << bad.reason;
+  // The place stays aliased: a later loop to it is rejected even when its re-runs agree.
+  aliased = false;
+  const LoopEvent later = attempt(closer, 110.0);
+  EXPECT_FALSE(later.accepted);
+  EXPECT_NE(later.reason.find("ambiguous place"), std::string::npos) << later.reason;
 }
 
 }  // namespace
