@@ -66,7 +66,8 @@ dynamic_removal:
 # rows ends on an alias), and when it moves the estimate by at most agreement_allowance_m +
 # agreement_drift_ratio * distance travelled. Uniqueness: re-registered from +-uniqueness_shift_m
 # along x and y, no other converged fit over uniqueness_distinct_m away may reach
-# uniqueness_overlap_ratio of its overlap (a repeated scene: ambiguous).
+# uniqueness_overlap_ratio of its overlap (a repeated scene: ambiguous); a match within
+# target_half_window keyframes of an ambiguous one is rejected too (the place is aliased).
 # Loop factors carry the registration's Hessian, scaled down so that no direction is more certain
 # than information_min_sigma_translation_m / information_min_sigma_rotation_rad.
 # fn_gicp_polish: fn ends with a GICP pass from NDT's result (false: the paper's fn exactly).
@@ -99,7 +100,7 @@ loop:
   target_half_window: 25
   target_voxel_m: 0.4
   uniqueness_distinct_m: 1.0
-  uniqueness_overlap_ratio: 0.9
+  uniqueness_overlap_ratio: 1.0
   uniqueness_shift_m: 2.0
   time_gap_s: 30.0
   use_registration_information: true

@@ -56,12 +56,16 @@ struct LoopConfig {
   /// basin when it is the only one (correspondences up to max_correspondence_distance_m); a run
   /// that ends over uniqueness_distinct_m away, under the fitness gate, with an overlap of at
   /// least uniqueness_overlap_ratio times the accepted one's, is a second fit as good: the
-  /// scene repeats, the loop is ambiguous and rejected; and so is every later loop whose match
-  /// lies within target_half_window keyframes of it (its sub-map overlaps the aliased one; four
-  /// re-runs can miss the second fit, the place stays aliased). 0 shift disables the test.
+  /// scene repeats, the loop is ambiguous and rejected. 1.0: the accepted fit must be the best
+  /// one found, else the answer depends on where registration started, not on the data (farm:
+  /// aliases at 0.92-1.04 of the accepted overlap; true loops in scene2 and in the periodic
+  /// test_pipeline row had a second fit at 0.90-0.97, the walls or row ends still decide); and so
+  /// is every later loop whose match lies within target_half_window keyframes of it (its sub-map
+  /// overlaps the aliased one; four re-runs can miss the second fit, the place stays aliased). 0
+  /// shift disables the test.
   double uniqueness_shift_m = 2.0;
   double uniqueness_distinct_m = 1.0;
-  double uniqueness_overlap_ratio = 0.9;
+  double uniqueness_overlap_ratio = 1.0;
   double max_correspondence_distance_m = 2.0;
   int max_iterations = 64;
   /// fn only: end with a GICP pass from NDT's result (registration::FnOptions::gicp_polish);
