@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 
 #include <Eigen/Eigenvalues>
 
@@ -51,7 +52,8 @@ double overlap_ratio(const PointCloud& source, const PointCloud& target,
 }  // namespace
 
 std::string LoopCloser::rejection(const registration::RegistrationResult& r,
-                                  std::size_t source_size, double overlap, double correction_m,
+                                  std::size_t source_size, double overlap,
+                                  double guess_correction_m, double correction_m,
                                   double allowed_m) const {
   const double inlier_ratio = static_cast<double>(r.num_inliers) / static_cast<double>(source_size);
   if (!r.converged) return "registration did not converge";
@@ -65,9 +67,38 @@ std::string LoopCloser::rejection(const registration::RegistrationResult& r,
   if (distance_m > config_.max_loop_distance_m)
     return format("not a revisit: scans %.2f m apart > %.2f m", distance_m,
                   config_.max_loop_distance_m);
+  if (guess_correction_m > config_.max_guess_correction_m)
+    return format("slid %.2f m from its guess > %.2f m (an alias of repeated structure)",
+                  guess_correction_m, config_.max_guess_correction_m);
   if (correction_m > allowed_m)
     return format("disagrees with odometry: correction %.2f m > allowed %.2f m", correction_m,
                   allowed_m);
+  return "";
+}
+
+std::string LoopCloser::ambiguity(const PointCloud& source, const PointCloud& target,
+                                  const registration::RegistrationOptions& options,
+                                  const registration::RegistrationResult& accepted,
+                                  double overlap) const {
+  const double s = config_.uniqueness_shift_m;
+  if (s <= 0.0) return "";
+  double best_overlap = 0.0, best_away_m = 0.0;
+  for (const Vec3& shift : {Vec3(s, 0, 0), Vec3(-s, 0, 0), Vec3(0, s, 0), Vec3(0, -s, 0)}) {
+    registration::RegistrationOptions o = options;
+    o.T_target_source_guess = accepted.T_target_source;
+    o.T_target_source_guess.translation() += shift;
+    const registration::RegistrationResult r = register_(source, target, o);
+    const double away_m =
+        (r.T_target_source.translation() - accepted.T_target_source.translation()).norm();
+    if (!r.converged || r.fitness >= config_.fitness_gate_m2 ||
+        away_m < config_.uniqueness_distinct_m)
+      continue;
+    const double o2 = overlap_ratio(source, target, r.T_target_source, config_.overlap_distance_m);
+    if (o2 > best_overlap) best_overlap = o2, best_away_m = away_m;
+  }
+  if (best_away_m > 0.0 && best_overlap >= config_.uniqueness_overlap_ratio * overlap)
+    return format("ambiguous: a fit %.2f m away has overlap %.2f", best_away_m, best_overlap) +
+           format(" (accepted %.2f)", overlap, 0.0);
   return "";
 }
 
@@ -112,6 +143,11 @@ LoopCloser::LoopCloser(const LoopConfig& config, RegisterFn register_fn)
   if (config_.agreement_allowance_m < 0.0 || config_.agreement_drift_ratio < 0.0)
     throw InvalidInput(
         "loop closure: agreement_allowance_m and agreement_drift_ratio must be >= 0");
+  if (config_.uniqueness_shift_m < 0.0 || config_.uniqueness_distinct_m < 0.0 ||
+      config_.uniqueness_overlap_ratio < 0.0)
+    throw InvalidInput("loop closure: uniqueness_* must be >= 0");
+  if (config_.max_guess_correction_m <= 0.0)
+    throw InvalidInput("loop closure: max_guess_correction_m must be positive");
 }
 
 std::vector<LoopCloser::Candidate> LoopCloser::find_candidates(
@@ -165,14 +201,21 @@ std::vector<LoopAttempt> LoopCloser::try_close(const std::vector<Keyframe>& keyf
   last_attempt_s_ = q.timestamp_s;
   std::vector<LoopAttempt> attempts;
   for (const Candidate& c : candidates) {
-    attempts.push_back(register_candidate(keyframes, query, c));
+    // A place whose sub-map already gave two fits as good (ambiguous) is aliased for every
+    // query: the four re-runs of one loop can miss the second fit, the place does not change.
+    int aliased = -1;
+    for (const int a : aliased_matches_)
+      if (std::abs(a - c.match) <= config_.target_half_window) aliased = a;
+    attempts.push_back(register_candidate(keyframes, query, c, aliased));
+    if (attempts.back().event.reason.find("ambiguous: a fit") != std::string::npos)
+      aliased_matches_.push_back(c.match);
     if (attempts.back().event.accepted) break;
   }
   return attempts;
 }
 
 LoopAttempt LoopCloser::register_candidate(const std::vector<Keyframe>& keyframes, int query,
-                                           const Candidate& candidate) const {
+                                           const Candidate& candidate, int aliased) const {
   const auto start = std::chrono::steady_clock::now();
   const Keyframe& q = keyframes[static_cast<size_t>(query)];
   const Keyframe& m = keyframes[static_cast<size_t>(candidate.match)];
@@ -223,7 +266,15 @@ LoopAttempt LoopCloser::register_candidate(const std::vector<Keyframe>& keyframe
           config_.agreement_drift_ratio * travelled_m(keyframes, candidate.match, query);
       const double overlap =
           overlap_ratio(q.loop_cloud, target, r.T_target_source, config_.overlap_distance_m);
-      ev.reason = rejection(r, q.loop_cloud.size(), overlap, correction_m, allowed_m);
+      const double guess_correction_m =
+          (candidate.T_match_query_guess.inverse() * r.T_target_source).translation().norm();
+      ev.reason =
+          rejection(r, q.loop_cloud.size(), overlap, guess_correction_m, correction_m, allowed_m);
+      if (ev.reason.empty() && aliased >= 0)
+        ev.reason = format("ambiguous place: keyframe %.0f, %.0f keyframes away, had two fits",
+                           static_cast<double>(keyframes[static_cast<size_t>(aliased)].scan_index),
+                           static_cast<double>(std::abs(aliased - candidate.match)));
+      if (ev.reason.empty()) ev.reason = ambiguity(q.loop_cloud, target, options, r, overlap);
       ev.accepted = ev.reason.empty();
       if (ev.accepted) {
         ev.reason = format("fitness %.3f m^2 < gate %.3f", r.fitness, config_.fitness_gate_m2) +

@@ -115,5 +115,95 @@ TEST(LoopGates, AcceptedLoopsCarryTheTrueRelativePoseWrongCandidatesAreRejected)
   }
 }
 
+// A registration that ends a tree spacing (2.5 m) along the row from its guess has slid onto an
+// alias: rejected by the slide gate alone (the other gates are opened for the test double); the
+// same claim 1.5 m from the guess, within the correspondence distance, passes.
+TEST(LoopGates, ARegistrationThatSlidFarFromItsGuessIsRejected) {
+  std::mt19937 rng(12);
+  const PointCloud world = orchard(rng);
+  std::vector<Keyframe> kfs;
+  for (int i = 0; i <= 20; ++i)
+    kfs.push_back(observe(world, at(-10.0 + i, 0.5 * kRowSpacingM, 0.0), i, i));
+  kfs.push_back(observe(world, at(0.0, 0.5 * kRowSpacingM, 0.0), 1000, 100.0));
+  const int query = static_cast<int>(kfs.size()) - 1;
+  for (const double slide_m : {2.5, 1.5}) {
+    const RegisterFn slider = [slide_m](const PointCloud& s, const PointCloud&,
+                                        const registration::RegistrationOptions& o) {
+      registration::RegistrationResult r;
+      r.converged = true;
+      r.T_target_source = o.T_target_source_guess;
+      r.T_target_source.translation() += Vec3(slide_m, 0.0, 0.0);
+      r.fitness = 0.01;
+      r.num_inliers = s.size();
+      return r;
+    };
+    LoopConfig config;
+    config.min_overlap_ratio = 0.0;
+    config.agreement_drift_ratio = 1.0;
+    LoopCloser closer(config, slider);
+    const auto attempts = closer.try_close(kfs, query);
+    ASSERT_EQ(attempts.size(), 1u) << slide_m;
+    const LoopEvent& ev = attempts.front().event;
+    EXPECT_EQ(ev.accepted, slide_m < config.max_guess_correction_m) << slide_m << ": " << ev.reason;
+    if (!ev.accepted) {
+      EXPECT_NE(ev.reason.find("slid 2.50 m"), std::string::npos) << ev.reason;
+    }
+  }
+}
+
+// The uniqueness test on an exactly periodic orchard (trees every 2 m, identical): the fit one
+// tree over is as good as the true one. A registration that lands there when started 2 m off
+// along the row makes the loop ambiguous; one that always returns to the true fit does not.
+TEST(LoopGates, AnAmbiguousFitOneTreeOverIsRejected) {
+  PointCloud world;
+  for (int row = -3; row <= 3; ++row)
+    for (double x = -40.0; x <= 40.0; x += 2.0)
+      for (int k = 0; k < 24; ++k) {
+        const double a = 2.0 * M_PI * k / 12.0;
+        world.push_back(Vec3(x + 0.6 * std::cos(a), row * kRowSpacingM + 0.6 * std::sin(a),
+                             k < 12 ? 1.5 : 2.5));
+      }
+  std::vector<Keyframe> kfs;
+  for (int i = 0; i <= 20; ++i)
+    kfs.push_back(observe(world, at(-10.0 + i, 0.5 * kRowSpacingM, 0.0), i, i));
+  const Pose truth = at(0.0, 0.5 * kRowSpacingM, 0.0);
+  kfs.push_back(observe(world, truth, 1000, 100.0));
+  const int query = static_cast<int>(kfs.size()) - 1;
+  const Pose T_true = kfs[10].T_world_lidar.inverse() * truth;  // keyframe 10 is at the truth
+  bool aliased = false;
+  const RegisterFn reg = [&](const PointCloud& s, const PointCloud&,
+                             const registration::RegistrationOptions& o) {
+    registration::RegistrationResult r;
+    r.converged = true;
+    r.T_target_source = T_true;
+    const double along_m = o.T_target_source_guess.translation().x() - T_true.translation().x();
+    if (aliased && std::abs(along_m) > 1.0)  // the nearest tree-spacing alias of the start
+      r.T_target_source.translation().x() += 2.0 * std::round(along_m / 2.0);
+    r.fitness = 0.01;
+    r.num_inliers = s.size();
+    return r;
+  };
+  const auto attempt = [&](LoopCloser& closer, double t_s) {
+    kfs.back().timestamp_s = t_s;
+    const auto attempts = closer.try_close(kfs, query);
+    EXPECT_EQ(attempts.size(), 1u);
+    return attempts.empty() ? LoopEvent{} : attempts.front().event;
+  };
+  LoopCloser unique(LoopConfig{}, reg);
+  const LoopEvent ok = attempt(unique, 100.0);
+  EXPECT_TRUE(ok.accepted) << ok.reason;
+
+  LoopCloser closer(LoopConfig{}, reg);
+  aliased = true;
+  const LoopEvent bad = attempt(closer, 100.0);
+  EXPECT_FALSE(bad.accepted);
+  EXPECT_NE(bad.reason.find("ambiguous: a fit"), std::string::npos) << bad.reason;
+  // The place stays aliased: a later loop to it is rejected even when its re-runs agree.
+  aliased = false;
+  const LoopEvent later = attempt(closer, 110.0);
+  EXPECT_FALSE(later.accepted);
+  EXPECT_NE(later.reason.find("ambiguous place"), std::string::npos) << later.reason;
+}
+
 }  // namespace
 }  // namespace legofn

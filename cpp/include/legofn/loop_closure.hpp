@@ -39,6 +39,33 @@ struct LoopConfig {
   /// between): those views see opposite faces of the row's canopy, and their registration is
   /// off by 0.5-0.8 m (measured on scene3), a wrong constraint. 3 m: under one row spacing.
   double max_loop_distance_m = 3.0;
+  /// and the registration ends at most this far (translation) from where it started: the
+  /// candidate's guess (odometry's relative pose for a distance candidate, "same place" for a
+  /// descriptor one). Correspondences are searched within max_correspondence_distance_m of the
+  /// guess; a registration that ends farther away than that has none of its first
+  /// correspondences left: it slid along the scene, and where the structure repeats (tree rows,
+  /// tree spacing along a row) it stops on an alias that fits as well as the truth. Measured on
+  /// the full simulated farm (1.4 km): the first false loop slid 4.3 m from odometry's guess
+  /// onto the neighbouring aisle and, enforced, made the next six agree with it; the true loops
+  /// of scene1, scene3 and scene2 moved at most 0.44 m. Drift beyond this is the job of a later
+  /// loop (each one corrects the estimate the next one starts from), not of one long slide.
+  double max_guess_correction_m = 2.0;
+  /// Uniqueness (aliasing): a loop that passed every gate is registered again from its pose
+  /// shifted by +-uniqueness_shift_m along the match frame's x and y (along and across the
+  /// aisle when the robot drives along it). A start that far off still reaches the true fit's
+  /// basin when it is the only one (correspondences up to max_correspondence_distance_m); a run
+  /// that ends over uniqueness_distinct_m away, under the fitness gate, with an overlap of at
+  /// least uniqueness_overlap_ratio times the accepted one's, is a second fit as good: the
+  /// scene repeats, the loop is ambiguous and rejected. 1.0: the accepted fit must be the best
+  /// one found, else the answer depends on where registration started, not on the data (farm:
+  /// aliases at 0.92-1.04 of the accepted overlap; true loops in scene2 and in the periodic
+  /// test_pipeline row had a second fit at 0.90-0.97, the walls or row ends still decide); and so
+  /// is every later loop whose match lies within target_half_window keyframes of it (its sub-map
+  /// overlaps the aliased one; four re-runs can miss the second fit, the place stays aliased). 0
+  /// shift disables the test.
+  double uniqueness_shift_m = 2.0;
+  double uniqueness_distinct_m = 1.0;
+  double uniqueness_overlap_ratio = 1.0;
   double max_correspondence_distance_m = 2.0;
   int max_iterations = 64;
   /// fn only: end with a GICP pass from NDT's result (registration::FnOptions::gicp_polish);
@@ -116,17 +143,24 @@ class LoopCloser {
   };
   std::vector<Candidate> find_candidates(const std::vector<Keyframe>& keyframes, int query);
   /// The one register-and-gate path every candidate goes through.
+  /// aliased: a keyframe within target_half_window of the match whose loop was ambiguous, or -1.
   LoopAttempt register_candidate(const std::vector<Keyframe>& keyframes, int query,
-                                 const Candidate& candidate) const;
+                                 const Candidate& candidate, int aliased) const;
   /// Why a registration result fails the gates; empty when it passes.
   std::string rejection(const registration::RegistrationResult& r, std::size_t source_size,
-                        double overlap_ratio, double correction_m, double allowed_m) const;
+                        double overlap_ratio, double guess_correction_m, double correction_m,
+                        double allowed_m) const;
+  /// The uniqueness test: why the accepted fit is ambiguous (a second one as good), or empty.
+  std::string ambiguity(const PointCloud& source, const PointCloud& target,
+                        const registration::RegistrationOptions& options,
+                        const registration::RegistrationResult& accepted, double overlap) const;
   LoopConstraint constraint(const registration::RegistrationResult& r, int query, int match) const;
 
   LoopConfig config_;
   RegisterFn register_;
   ScanContextDatabase descriptors_;  ///< one entry per keyframe, same index
   std::optional<double> last_attempt_s_;
+  std::vector<int> aliased_matches_;  ///< match keyframes of ambiguous loops (aliased places)
 };
 
 }  // namespace legofn
