@@ -41,10 +41,11 @@ PAPER_REDUCTION = {"scene1": "24 % (one loop)", "scene2": "36 % (several loops)"
 PAPER_REDUCTION.update({"scene3": "67 % (several loops, jittery motion)", "farm": "-"})
 
 
-def _pipeline_bench():
-    """benchmarks/pipeline.py, for its per-process measurement (wall, CPU, peak RSS)."""
+def _benchmark(name: str):
+    """Another script of benchmarks/ as a module: pipeline.py for its per-process measurement
+    (wall, CPU, peak RSS), loop_errors.py for the loops' pose errors."""
     spec = importlib.util.spec_from_file_location(
-        "pipeline_bench", ROOT / "benchmarks" / "pipeline.py"
+        f"bench_{name}", ROOT / "benchmarks" / f"{name}.py"
     )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -96,17 +97,8 @@ def loop_pose_error_m(run_dir: Path, gt: np.ndarray) -> float | None:
     ground truth (loops_poses.csv, benchmarks/loop_errors.py): the constraints' own accuracy."""
     if not (run_dir / "loops_poses.csv").exists():
         return None
-    errors = [r["reg_m"] for r in _loop_errors().loop_errors(run_dir, gt)]
+    errors = [r["reg_m"] for r in _benchmark("loop_errors").loop_errors(run_dir, gt)]
     return float(np.median(errors)) if errors else None
-
-
-def _loop_errors():
-    spec = importlib.util.spec_from_file_location(
-        "loop_errors", ROOT / "benchmarks" / "loop_errors.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def loop_times_ms(run_dir: Path) -> tuple[float, float] | None:
@@ -122,7 +114,7 @@ def loop_times_ms(run_dir: Path) -> tuple[float, float] | None:
 def bench_scene(scene: str, data: Path, methods: list[str], work: Path, args) -> list[dict]:
     from legofn.eval import evaluate_run
 
-    pb = _pipeline_bench()
+    pb = _benchmark("pipeline")
     gt = _poses(data / "poses.txt")
     positions = gt[:, :3, 3]
     path_m = float(np.linalg.norm(np.diff(positions, axis=0), axis=1).sum())
