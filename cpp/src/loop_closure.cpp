@@ -207,8 +207,7 @@ std::vector<LoopAttempt> LoopCloser::try_close(const std::vector<Keyframe>& keyf
     for (const int a : aliased_matches_)
       if (std::abs(a - c.match) <= config_.target_half_window) aliased = a;
     attempts.push_back(register_candidate(keyframes, query, c, aliased));
-    if (attempts.back().event.reason.find("ambiguous: a fit") != std::string::npos)
-      aliased_matches_.push_back(c.match);
+    if (attempts.back().ambiguous) aliased_matches_.push_back(c.match);
     if (attempts.back().event.accepted) break;
   }
   return attempts;
@@ -274,7 +273,10 @@ LoopAttempt LoopCloser::register_candidate(const std::vector<Keyframe>& keyframe
         ev.reason = format("ambiguous place: keyframe %.0f, %.0f keyframes away, had two fits",
                            static_cast<double>(keyframes[static_cast<size_t>(aliased)].scan_index),
                            static_cast<double>(std::abs(aliased - candidate.match)));
-      if (ev.reason.empty()) ev.reason = ambiguity(q.loop_cloud, target, options, r, overlap);
+      if (ev.reason.empty()) {
+        ev.reason = ambiguity(q.loop_cloud, target, options, r, overlap);
+        attempt.ambiguous = !ev.reason.empty();
+      }
       ev.accepted = ev.reason.empty();
       if (ev.accepted) {
         ev.reason = format("fitness %.3f m^2 < gate %.3f", r.fitness, config_.fitness_gate_m2) +

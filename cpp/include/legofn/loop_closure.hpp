@@ -118,6 +118,7 @@ struct LoopConstraint {
 struct LoopAttempt {
   LoopEvent event;
   std::optional<LoopConstraint> constraint;  ///< set when accepted
+  bool ambiguous = false;  ///< rejected by the uniqueness test: the match's place is aliased
 };
 
 /// Registers source onto target: registration::align bound to a method, or a test double.
