@@ -212,7 +212,9 @@ def main() -> int:
         "--frames", type=int, help="scans per sequence (default 600; --long: all of scene2)"
     )
     p.add_argument("--long", action="store_true", help="the whole of scene2 on rs16 (~4600 scans)")
-    p.add_argument("--seed", type=int, default=1)
+    p.add_argument(
+        "--seed", type=int, help="simulator seed (default 1; --long: 0, the sequence of Table 1)"
+    )
     p.add_argument(
         "--methods", help="comma-separated (default none,icp,fn,kiss-icp; --long: none,kiss-icp)"
     )
@@ -220,6 +222,8 @@ def main() -> int:
     p.add_argument("--work", default=str(ROOT / "build" / "bench-pipeline"))
     p.add_argument("--markdown", help="append the table to this Markdown file")
     args = p.parse_args()
+    if args.seed is None:
+        args.seed = 0 if args.long else 1
     methods = (args.methods or ("none,kiss-icp" if args.long else "none,icp,fn,kiss-icp")).split(
         ","
     )

@@ -59,6 +59,14 @@ Pose at(double x, double y, double yaw_rad) {
   return T;
 }
 
+/// The first visit: keyframes every metre along the aisle at y = 2.25 m, 21 of them.
+std::vector<Keyframe> first_visit(const PointCloud& world) {
+  std::vector<Keyframe> kfs;
+  for (int i = 0; i <= 20; ++i)
+    kfs.push_back(observe(world, at(-10.0 + i, 0.5 * kRowSpacingM, 0.0), i, i));
+  return kfs;
+}
+
 struct Case {
   const char* name;
   Pose truth;     ///< true query pose
@@ -68,10 +76,7 @@ struct Case {
 TEST(LoopGates, AcceptedLoopsCarryTheTrueRelativePoseWrongCandidatesAreRejected) {
   std::mt19937 rng(11);
   const PointCloud world = orchard(rng);
-  // The first visit: keyframes every metre along the aisle at y = 2.25 m.
-  std::vector<Keyframe> first;
-  for (int i = 0; i <= 20; ++i)
-    first.push_back(observe(world, at(-10.0 + i, 0.5 * kRowSpacingM, 0.0), i, i));
+  const std::vector<Keyframe> first = first_visit(world);
   const std::vector<Case> cases = {
       {"same aisle, 0.5 m drift", at(0.0, 2.25, 0.0), at(0.4, 2.55, 0.02)},
       {"neighbouring aisle", at(0.0, 2.25 + kRowSpacingM, 0.0), at(0.3, 2.0 + kRowSpacingM, 0.0)},
@@ -121,9 +126,7 @@ TEST(LoopGates, AcceptedLoopsCarryTheTrueRelativePoseWrongCandidatesAreRejected)
 TEST(LoopGates, ARegistrationThatSlidFarFromItsGuessIsRejected) {
   std::mt19937 rng(12);
   const PointCloud world = orchard(rng);
-  std::vector<Keyframe> kfs;
-  for (int i = 0; i <= 20; ++i)
-    kfs.push_back(observe(world, at(-10.0 + i, 0.5 * kRowSpacingM, 0.0), i, i));
+  std::vector<Keyframe> kfs = first_visit(world);
   kfs.push_back(observe(world, at(0.0, 0.5 * kRowSpacingM, 0.0), 1000, 100.0));
   const int query = static_cast<int>(kfs.size()) - 1;
   for (const double slide_m : {2.5, 1.5}) {
@@ -163,9 +166,7 @@ TEST(LoopGates, AnAmbiguousFitOneTreeOverIsRejected) {
         world.push_back(Vec3(x + 0.6 * std::cos(a), row * kRowSpacingM + 0.6 * std::sin(a),
                              k < 12 ? 1.5 : 2.5));
       }
-  std::vector<Keyframe> kfs;
-  for (int i = 0; i <= 20; ++i)
-    kfs.push_back(observe(world, at(-10.0 + i, 0.5 * kRowSpacingM, 0.0), i, i));
+  std::vector<Keyframe> kfs = first_visit(world);
   const Pose truth = at(0.0, 0.5 * kRowSpacingM, 0.0);
   kfs.push_back(observe(world, truth, 1000, 100.0));
   const int query = static_cast<int>(kfs.size()) - 1;
