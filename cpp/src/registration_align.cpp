@@ -24,18 +24,22 @@ struct FitnessSum {
   }
 };
 
-/// num_inliers and fitness (mean squared inlier distance) of the final transform. warm: the last
-/// association of the method (one per source point) or empty; it bounds the searches, exactly.
+/// num_inliers and fitness (mean squared inlier distance) of the final transform. nearest: the
+/// method's last association (one slot per source point) or empty; its certificates spare most
+/// searches, exactly.
 void score(const PreparedCloud& source, const PreparedCloud& target, double max_dist_m,
-           int num_threads, const std::vector<std::size_t>& warm, RegistrationResult& result) {
+           int num_threads, detail::NearestCache& nearest, RegistrationResult& result) {
   const double max_sq = max_dist_m * max_dist_m;
   const Pose& T = result.T_target_source;
-  const bool has_warm = warm.size() == source.size();
+  const bool cached = nearest.size() == source.size();
   const FitnessSum sum = detail::reduce_deterministic<FitnessSum>(
       source.size(), num_threads, [&](std::size_t i, FitnessSum& acc) {
         const Vec3 q = T * source.points()[i];
-        std::size_t j = has_warm ? warm[i] : target.size();
-        detail::nearest_warm_started(target.tree(), target.points(), q, max_sq, j);
+        std::size_t j = target.size();
+        if (cached)
+          j = nearest.update(i, q, target.tree(), target.points(), max_dist_m);
+        else
+          detail::nearest_warm_started(target.tree(), target.points(), q, max_sq, j);
         if (j < target.size()) {
           acc.sq_dist += (target.points()[j] - q).squaredNorm();
           ++acc.count;
@@ -78,7 +82,7 @@ RegistrationResult run(const PreparedCloud& source, const PreparedCloud& target,
   LazyCovariances source_covs(source.points(), source.tree(), options.num_neighbors, eager(source));
   LazyCovariances target_covs(target.points(), target.tree(), options.num_neighbors, eager(target));
   RegistrationResult result;
-  std::vector<std::size_t> matches;  // the last association, when the method has one per point
+  detail::NearestCache nearest;  // the last association, when the method has one per point
   switch (method) {
     case Method::kIcp:
       result = detail::align_icp(source, target, options);
@@ -87,13 +91,13 @@ RegistrationResult run(const PreparedCloud& source, const PreparedCloud& target,
       result = detail::align_plane_icp(source, target, options);
       break;
     case Method::kGicp:
-      result = detail::align_gicp(source, target, source_covs, target_covs, options, &matches);
+      result = detail::align_gicp(source, target, source_covs, target_covs, options, &nearest);
       break;
     case Method::kFasterGicp: {
       source_covs.require_all(options.num_threads);
       const auto kept = detail::planarity_filter(source_covs, source.size(), options);
       result = detail::align_faster_gicp(source, target, source_covs, target_covs, kept, options,
-                                         /*refine=*/true);
+                                         /*refine=*/true, 10.0, &nearest);
       break;
     }
     case Method::kNdt:
@@ -111,7 +115,7 @@ RegistrationResult run(const PreparedCloud& source, const PreparedCloud& target,
       const double handover = options.fn.gicp_polish ? 1000.0 : 10.0;
       const RegistrationResult coarse =
           detail::align_faster_gicp(source, target, source_covs, target_covs, kept, options,
-                                    /*refine=*/false, handover, &matches);
+                                    /*refine=*/false, handover, &nearest);
       RegistrationOptions fine_options = options;
       fine_options.T_target_source_guess = coarse.T_target_source;
       if (options.fn.gicp_polish) {
@@ -129,9 +133,9 @@ RegistrationResult run(const PreparedCloud& source, const PreparedCloud& target,
         // information stays NDT's Hessian, the weight the loop closure has always received.
         RegistrationOptions polish_options = options;
         polish_options.T_target_source_guess = result.T_target_source;
-        // The coarse stage's matches bound the polish's first search (exact either way).
+        // The coarse stage's certified matches spare most of the polish's first searches.
         const RegistrationResult polished =
-            detail::align_gicp(source, target, source_covs, target_covs, polish_options, &matches);
+            detail::align_gicp(source, target, source_covs, target_covs, polish_options, &nearest);
         result.T_target_source = polished.T_target_source;
         // The polish's own flag, on purpose: at the loop's 2 m gate it fails to converge on
         // 7-18 % of the candidates, mostly good fits (0.01-0.07 m off), but accepting a
@@ -143,7 +147,7 @@ RegistrationResult run(const PreparedCloud& source, const PreparedCloud& target,
       break;
     }
   }
-  score(source, target, options.max_correspondence_distance_m, options.num_threads, matches,
+  score(source, target, options.max_correspondence_distance_m, options.num_threads, nearest,
         result);
   return result;
 }

@@ -84,6 +84,7 @@ struct FasterGicpProblem {
   LazyCovariances& target_covs;
   const RegistrationOptions& options;
   const std::vector<std::size_t>& points;  // source indices kept by filter 1
+  NearestCache& nearest;                   // one slot per source point, the kept ones searched
   // Per kept point, refreshed by associate(): target match, residual metric, filter 2 decision.
   std::vector<std::size_t> match;
   std::vector<Mat3> metric;  // inverse residual covariance, source frame
@@ -98,12 +99,11 @@ struct FasterGicpProblem {
     offset.resize(n);
     residual.resize(n);
     use.assign(n, 0);
-    const double max_sq =
-        options.max_correspondence_distance_m * options.max_correspondence_distance_m;
+    if (nearest.size() != source.size()) nearest.reset(source.size(), target.size());
     const Mat3& R = T.linear();
     parallel_for(n, options.num_threads, [&](std::size_t k) {
-      nearest_warm_started(target.tree(), target.points(), T * source.points()[points[k]], max_sq,
-                           match[k]);
+      match[k] = nearest.update(points[k], T * source.points()[points[k]], target.tree(),
+                                target.points(), options.max_correspondence_distance_m);
       use[k] = match[k] < target.size();
     });
     target_covs.require(match, options.num_threads);
@@ -146,16 +146,13 @@ RegistrationResult align_faster_gicp(const PreparedCloud& source, const Prepared
                                      LazyCovariances& target_covs,
                                      const std::vector<std::size_t>& kept,
                                      const RegistrationOptions& options, bool refine,
-                                     double handover_factor, std::vector<std::size_t>* matches) {
-  FasterGicpProblem problem{source, target, source_covs, target_covs, options, kept,
-                            {},     {},     {},          {},          {}};
-  RegistrationResult result = gauss_newton(problem, problem.points.size(), options,
-                                           /*filter=*/true, refine, handover_factor);
-  if (matches != nullptr) {
-    matches->assign(source.size(), target.size());
-    for (std::size_t k = 0; k < problem.match.size(); ++k) (*matches)[kept[k]] = problem.match[k];
-  }
-  return result;
+                                     double handover_factor, NearestCache* nearest) {
+  NearestCache own;
+  FasterGicpProblem problem{
+      source, target, source_covs, target_covs, options, kept, nearest != nullptr ? *nearest : own,
+      {},     {},     {},          {},          {}};
+  return gauss_newton(problem, problem.points.size(), options, /*filter=*/true, refine,
+                      handover_factor);
 }
 
 }  // namespace legofn::registration::detail

@@ -2,7 +2,6 @@
 // ICP's linearize() finds the nearest target point of T * a itself, so the search and the
 // accumulation share one parallel pass; GICP searches first (see GicpProblem).
 #include <Eigen/LU>
-#include <utility>
 #include <vector>
 
 #include "legofn/registration/methods.hpp"
@@ -67,24 +66,25 @@ struct PlaneIcpProblem : NearestProblem {
 };
 
 /// GICP searches every match first, so that the covariances of exactly the matched points can be
-/// computed (once, lazily) before the linearisation.
+/// computed (once, lazily) before the linearisation. The searches go through a NearestCache:
+/// past the first iterations most matches are certified and not searched again.
 struct GicpProblem {
   const PreparedCloud& source;
   const PreparedCloud& target;
   LazyCovariances& source_covs;
   LazyCovariances& target_covs;
-  double max_sq_dist;
+  double gate;
   int num_threads;
-  std::vector<std::size_t> match;  // target index of each source point, size() when none
+  NearestCache& nearest;
   std::vector<std::size_t> matched_sources;
 
   void associate(const Pose& T, int, bool) {
     const std::size_t none = target.size();
-    if (match.size() != source.size()) match.assign(source.size(), none);
+    if (nearest.size() != source.size()) nearest.reset(source.size(), none);
     parallel_for(source.size(), num_threads, [&](std::size_t i) {
-      nearest_warm_started(target.tree(), target.points(), T * source.points()[i], max_sq_dist,
-                           match[i]);
+      nearest.update(i, T * source.points()[i], target.tree(), target.points(), gate);
     });
+    const std::vector<std::size_t>& match = nearest.matches();
     matched_sources.clear();
     for (std::size_t i = 0; i < match.size(); ++i)
       if (match[i] != none) matched_sources.push_back(i);
@@ -93,7 +93,7 @@ struct GicpProblem {
   }
 
   void linearize(std::size_t i, const Pose& T, LinearSystem& acc) const {
-    const std::size_t j = match[i];
+    const std::size_t j = nearest.matches()[i];
     if (j == target.size()) return;
     const Mat3& R = T.linear();
     // Segal et al.: the residual's covariance is C_target + R C_source R^T (paper eq. 5).
@@ -124,15 +124,17 @@ RegistrationResult align_plane_icp(const PreparedCloud& source, const PreparedCl
 
 RegistrationResult align_gicp(const PreparedCloud& source, const PreparedCloud& target,
                               LazyCovariances& source_covs, LazyCovariances& target_covs,
-                              const RegistrationOptions& options,
-                              std::vector<std::size_t>* matches) {
-  const double gate = options.max_correspondence_distance_m;
-  GicpProblem problem{source, target, source_covs, target_covs, gate * gate, options.num_threads,
-                      {},     {}};
-  if (matches != nullptr && matches->size() == source.size()) problem.match = *matches;
-  RegistrationResult result = gauss_newton(problem, source.size(), options);
-  if (matches != nullptr) *matches = std::move(problem.match);
-  return result;
+                              const RegistrationOptions& options, NearestCache* nearest) {
+  NearestCache own;
+  GicpProblem problem{source,
+                      target,
+                      source_covs,
+                      target_covs,
+                      options.max_correspondence_distance_m,
+                      options.num_threads,
+                      nearest != nullptr ? *nearest : own,
+                      {}};
+  return gauss_newton(problem, source.size(), options);
 }
 
 }  // namespace legofn::registration::detail

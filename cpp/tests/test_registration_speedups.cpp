@@ -1,6 +1,6 @@
 // The exact shortcuts behind registration's speed: the bounded KD-tree search, the warm-started
-// nearest neighbour, covariances computed on demand and the NDT grid's open-addressing table
-// must give what the plain versions give.
+// and the certified (NearestCache) nearest neighbour, covariances computed on demand and the NDT
+// grid's open-addressing table must give what the plain versions give.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -98,6 +98,40 @@ TEST(KdTreeSearch, WarmStartedNearestEqualsFreshSearch) {
       EXPECT_EQ(d[match], best);
     }
   }
+}
+
+TEST(NearestCache, EqualsFreshSearchAlongConvergingAndJumpingQueries) {
+  const PointCloud cloud = cloud_with_ties(2000, 11);
+  const KdTree tree(cloud);
+  std::mt19937 rng(12);
+  std::uniform_real_distribution<double> u(-6.0, 6.0), step(-1.0, 1.0);
+  const double gate = 0.5;
+  const std::size_t slots = 300;
+  PointCloud queries;
+  for (std::size_t i = 0; i < slots; ++i) queries.emplace_back(u(rng), u(rng), u(rng));
+  reg::detail::NearestCache cache;
+  cache.reset(slots, cloud.size());
+  std::size_t certified = 0;
+  // Moves shrinking from 0.3 m to 0.3 mm, as a converging registration's, then a jump.
+  for (int it = 0; it < 14; ++it) {
+    const double scale = it == 12 ? 2.0 : 0.3 * std::pow(0.5, it);
+    for (std::size_t i = 0; i < slots; ++i) {
+      queries[i] += scale * Vec3(step(rng), step(rng), step(rng));
+      certified += cache.certified(i, queries[i], cloud, gate);
+      const std::size_t match = cache.update(i, queries[i], tree, cloud, gate);
+      EXPECT_EQ(cache.matches()[i], match);
+      const std::vector<double> d = brute_sq_dists(cloud, queries[i]);
+      const double best = *std::min_element(d.begin(), d.end());
+      if (best > gate * gate) {
+        EXPECT_EQ(match, cloud.size()) << it << " " << i;
+      } else {
+        ASSERT_LT(match, cloud.size()) << it << " " << i;
+        EXPECT_EQ(d[match], best) << it << " " << i;
+      }
+    }
+  }
+  // Most small moves are answered by the certificate, without a search.
+  EXPECT_GT(certified, 5 * slots);
 }
 
 TEST(LazyCovariances, EqualEagerOnesAndComputeEachOnce) {

@@ -77,6 +77,76 @@ inline void nearest_warm_started(const KdTree& tree, const PointCloud& points, c
   match = hit ? found : tree.size();
 }
 
+/// The exact nearest target point within a gate for each of a fixed set of queries (the
+/// source points), kept from one association to the next with a certificate that makes most
+/// searches unnecessary once the pose settles. After a search, slot i holds its query position
+/// q0 and a lower bound r on the distance from q0 to every target point other than its match
+/// (to every target point when it has none). When the query has moved by delta since, the
+/// triangle inequality puts every other point at least r - delta away: the match stands while
+/// d(q, match) + delta < r, and "no match" while r - delta > gate. Otherwise the slot searches
+/// again. The answer is always a fresh search's; GICP's weak directions converge in steps of
+/// millimetres to centimetres, far below the usual gap to the second nearest point.
+class NearestCache {
+ public:
+  std::size_t size() const { return match_.size(); }
+  /// Target index of each slot's last match, `none` (the tree's size) where there is none.
+  const std::vector<std::size_t>& matches() const { return match_; }
+
+  /// n slots without matches or certificates; none: the target tree's size.
+  void reset(std::size_t n, std::size_t none) {
+    none_ = none;
+    match_.assign(n, none);
+    second_.assign(n, none);
+    q0_.assign(n, Vec3::Zero());
+    r_.assign(n, -1.0);
+  }
+
+  /// Whether slot i's certificate proves its stored answer (match or none) right for query q.
+  bool certified(std::size_t i, const Vec3& q, const PointCloud& points, double gate) const {
+    if (r_[i] < 0.0) return false;
+    constexpr double kSlack = 1e-9;  // covers the rounding of the distances: conservative
+    const double delta = (q - q0_[i]).norm() + kSlack;
+    if (match_[i] == none_) return r_[i] - delta > gate;
+    const double d = (points[match_[i]] - q).norm();
+    return d <= gate && d + delta < r_[i];
+  }
+
+  /// Slot i's nearest target point to q within gate (inclusive), or tree.size() for none.
+  /// Slots are independent: different slots may be updated in parallel.
+  std::size_t update(std::size_t i, const Vec3& q, const KdTree& tree, const PointCloud& points,
+                     double gate) {
+    if (certified(i, q, points, gate)) return match_[i];
+    const std::size_t none = none_;
+    std::size_t& match = match_[i];
+    // The two nearest: the second gives the certificate. Searched to a quarter beyond the gate
+    // so that an unmatched query is certified too; the previous two bound it when known (their
+    // distances from q cover the two nearest).
+    double bound = kReach * kReach * gate * gate;
+    if (match != none && second_[i] != none)
+      bound = std::min(bound, std::max((points[match] - q).squaredNorm(),
+                                       (points[second_[i]] - q).squaredNorm()));
+    bound = std::nextafter(bound, HUGE_VAL);  // the search keeps points strictly closer
+    std::size_t idx[2];
+    double sq[2];
+    const std::size_t n = tree.knn_within(q, 2, bound, idx, sq);
+    q0_[i] = q;
+    const bool matched = n >= 1 && sq[0] <= gate * gate;
+    match = matched ? idx[0] : none;
+    second_[i] = matched && n == 2 ? idx[1] : none;
+    // Points the search did not return are at least sqrt(bound) away.
+    const double beyond = std::sqrt(bound);
+    r_[i] = matched ? (n == 2 ? std::sqrt(sq[1]) : beyond) : (n >= 1 ? std::sqrt(sq[0]) : beyond);
+    return match;
+  }
+
+ private:
+  static constexpr double kReach = 1.25;
+  std::size_t none_ = 0;
+  std::vector<std::size_t> match_, second_;  // nearest and second nearest (when matched)
+  std::vector<Vec3> q0_;
+  std::vector<double> r_;  // the certificate's bound; < 0: none
+};
+
 inline Mat3 skew(const Vec3& v) {
   Mat3 m;
   m << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
