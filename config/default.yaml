@@ -134,6 +134,7 @@ mapping:
   reuse_rotation_rad: 0.0002
   reuse_translation_m: 0.002
   submap_keyframes: 50
+  turn_rate_decay_s: 2.0
 
 # Scans with fewer edge + planar features are not matched: their pose is extrapolated.
 min_feature_points: 50

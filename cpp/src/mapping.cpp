@@ -178,6 +178,23 @@ NormalEquations linearise(const Correspondences& c, const Pose& T, const Mapping
   return eq;
 }
 
+/// S of the unit-free parameters z = S^-1 xi: rotations times the matches' RMS lever arm (their
+/// distance from the sensor), so a rotation's eigenvalue counts matches' worth of arc length
+/// as a translation's counts metres. Raw, a yaw seen only through the bumps of bare ground had
+/// eigenvalues of 800-8000 (1000 ground points at ~10 m: r^2 times a tiny horizontal normal)
+/// and passed the tests as well observed, while its estimate jumped by 4-10 deg per sweep (the
+/// farm's open road); unit-free it is 8-80, weak, like the (x, y) the same bumps give.
+Vec6 unit_free_scale(const Correspondences& c) {
+  double sum_sq = 0.0;
+  for (const Correspondence& e : c.edge) sum_sq += e.p_lidar.squaredNorm();
+  for (const Correspondence& s : c.surf) sum_sq += s.p_lidar.squaredNorm();
+  const double n = static_cast<double>(c.edge.size() + c.surf.size());
+  const double lever_m = n > 0.0 ? std::sqrt(sum_sq / n) : 1.0;
+  Vec6 S = Vec6::Ones();
+  S.head<3>().setConstant(1.0 / std::max(lever_m, 1e-3));
+  return S;
+}
+
 /// The update xi of point_jacobian's parameters that takes `from` to `to`.
 Vec6 update_between(const Pose& from, const Pose& to) {
   const Eigen::AngleAxisd w(to.linear() * from.linear().transpose());
@@ -222,7 +239,8 @@ std::unique_ptr<SubMap> SubMap::from_keyframes(const std::vector<Keyframe>& keyf
 MappingResult match_scan_to_map(const PointCloud& edge_lidar, const PointCloud& surf_lidar,
                                 const SubMap& submap, const Pose& T_world_lidar_guess,
                                 const MappingConfig& config,
-                                const std::optional<Pose>& T_world_lidar_predicted) {
+                                const std::optional<Pose>& T_world_lidar_predicted,
+                                double prediction_weight) {
   if (config.max_iterations < 1) throw InvalidInput("mapping: max_iterations must be >= 1");
   MappingResult result;
   result.T_world_lidar = T_world_lidar_guess;
@@ -239,7 +257,10 @@ MappingResult match_scan_to_map(const PointCloud& edge_lidar, const PointCloud& 
       // LOAM's degeneracy test (Zhang et al., ICRA 2016): freeze the eigen-directions of the
       // normal equations whose eigenvalue is too small, so they keep the guess instead of
       // drifting along a corridor or an open field.
-      const Eigen::SelfAdjointEigenSolver<Mat6> es(eq.H);
+      // The test runs on the unit-free equations H_z = S H S; the projection and the prior
+      // are taken back to xi (P_xi = S P_z S^-1, prior_xi = S^-1 prior_z S^-1).
+      const Vec6 S = unit_free_scale(matches);
+      const Eigen::SelfAdjointEigenSolver<Mat6> es(S.asDiagonal() * eq.H * S.asDiagonal());
       result.eigenvalues = es.eigenvalues();
       projection.setZero();
       for (int i = 0; i < 6; ++i) {
@@ -250,8 +271,11 @@ MappingResult match_scan_to_map(const PointCloud& edge_lidar, const PointCloud& 
         const Vec6 v = es.eigenvectors().col(i);
         projection += v * v.transpose();
         if (T_world_lidar_predicted && es.eigenvalues()(i) < config.prior_eigenvalue)
-          prior += (config.prior_eigenvalue - es.eigenvalues()(i)) * v * v.transpose();
+          prior += prediction_weight * (config.prior_eigenvalue - es.eigenvalues()(i)) * v *
+                   v.transpose();
       }
+      projection = S.asDiagonal() * projection * S.cwiseInverse().asDiagonal();
+      prior = S.cwiseInverse().asDiagonal() * prior * S.cwiseInverse().asDiagonal();
       // The frozen directions take the motion model's prediction, not odometry's guess: what
       // the sub-map cannot observe, matching against the previous scan alone (a part of it)
       // cannot either, and on an open field odometry's estimate there is noise from a few

@@ -1,6 +1,7 @@
 #include "legofn/pipeline.hpp"
 
 #include <chrono>
+#include <cmath>
 
 #include "legofn/deskew.hpp"
 #include "legofn/error.hpp"
@@ -27,6 +28,28 @@ std::optional<LoopCloser> make_loop_closer(const LoopConfig& config) {
                                      const registration::RegistrationOptions& options) {
     return registration::align(source, target, method, options);
   });
+}
+
+/// The motion model of the mapping step: the last motion with its rotation scaled by
+/// exp(-dt / decay_s) (MappingConfig::turn_rate_decay_s), its translation kept.
+Pose predicted_motion(const Pose& last_motion, double dt_s, double decay_s) {
+  if (decay_s <= 0.0) return last_motion;
+  const Eigen::AngleAxisd w(last_motion.linear());
+  Pose T = last_motion;
+  T.linear() =
+      Eigen::AngleAxisd(w.angle() * std::exp(-dt_s / decay_s), w.axis()).toRotationMatrix();
+  return T;
+}
+
+/// What the constant-velocity prediction is worth over dt_s against one sweep: its error grows
+/// (at least) linearly with the time it spans, so its information falls as (period / dt)^2.
+/// Every 5th sweep of a weaving drive (scene3-short) predicts yaw 5-15 deg off; at full weight
+/// that prior pulled mapping's weakest direction (often yaw, in unit-free terms) half-way to
+/// it, and the run lost track (ATE 1.3 m against 0.06 m).
+double prediction_weight(double period_s, double dt_s) {
+  if (dt_s <= period_s) return 1.0;
+  const double r = period_s / dt_s;
+  return r * r;
 }
 
 }  // namespace
@@ -142,7 +165,9 @@ FrameResult Pipeline::process(const Scan& scan) {
                                 mc.keyframes.scan_max_edge_points),
         voxel_downsample_capped(features.planar_less_flat, mc.keyframes.surf_voxel_m,
                                 mc.keyframes.scan_max_surf_points),
-        *submap_, T_world_lidar, mc, T_world_last_odom_ * last_motion_);
+        *submap_, T_world_lidar, mc,
+        T_world_last_odom_ * predicted_motion(last_motion_, since_prev_s, mc.turn_rate_decay_s),
+        prediction_weight(period_s, since_prev_s));
     T_world_lidar = m.T_world_lidar;
     result.degenerate = result.degenerate || m.degenerate;
   }

@@ -161,6 +161,29 @@ TEST(Mapping, CorridorKeepsThePredictionAlongIt) {
   EXPECT_NEAR(r.T_world_lidar.translation().z(), 0.05, 0.01);
 }
 
+// Bare bumpy ground (the farm's open road): only (z, roll, pitch) are observed. Unit-free, the
+// heading is weak like (x, y) and takes the prediction; raw, its eigenvalue was r^2 times the
+// bumps' tiny horizontal normals (800-8000 on the farm) and odometry's spurious yaw was kept.
+TEST(Mapping, BareGroundLeavesTheHeadingToThePrediction) {
+  std::mt19937 rng(3);
+  PointCloud ground;
+  for (double x = -20.0; x <= 20.0; x += 0.3)
+    for (double y = -20.0; y <= 20.0; y += 0.3)
+      if (x * x + y * y < 400.0)
+        ground.push_back(Vec3(x, y, -1.0 + 0.04 * std::sin(x / 1.3) * std::cos(y / 1.7)));
+  const SubMap submap(PointCloud{}, ground);
+  Pose guess = Pose::Identity();
+  guess.linear() = Eigen::AngleAxisd(0.05, Vec3::UnitZ()).toRotationMatrix();
+  const MappingResult r = match_scan_to_map({}, observe(ground, Pose::Identity(), rng), submap,
+                                            guess, MappingConfig{}, Pose::Identity());
+  ASSERT_TRUE(r.matched);
+  const MappingConfig config;
+  EXPECT_LT(r.eigenvalues(2), config.prior_eigenvalue);  // x, y and yaw: weak
+  EXPECT_GT(r.eigenvalues(3), config.prior_eigenvalue);  // z, roll, pitch: observed
+  const double yaw = std::atan2(r.T_world_lidar(1, 0), r.T_world_lidar(0, 0));
+  EXPECT_LT(std::abs(yaw), 0.01);  // back to the prediction from odometry's 0.05 rad
+}
+
 TEST(Mapping, TooFewMatchesKeepsTheGuess) {
   const Scene scene = make_scene(true);
   const SubMap submap(scene.edge_world, scene.surf_world);

@@ -143,6 +143,7 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(M, huber_delta_m)
       .LEGOFN_FIELD(M, degeneracy_eigenvalue)
       .LEGOFN_FIELD(M, prior_eigenvalue)
+      .LEGOFN_FIELD(M, turn_rate_decay_s)
       .LEGOFN_FIELD(M, lm_damping)
       .LEGOFN_FIELD(M, convergence_translation_m)
       .LEGOFN_FIELD(M, convergence_rotation_rad)

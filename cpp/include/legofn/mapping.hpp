@@ -20,9 +20,12 @@ struct MappingConfig {
   double max_plane_residual_m = 0.2;     ///< every neighbour this close to the fitted plane
   double edge_linearity = 3.0;           ///< neighbours form a line when l0 > ratio * l1
   double huber_delta_m = 0.1;            ///< residuals beyond this are down-weighted
-  /// Directions of J^T J (unit-weight residuals, m^2) with an eigenvalue below this are frozen
-  /// (LOAM's test). 10 ~ ten well-placed point-to-plane matches along that direction: LOAM's
-  /// 100 froze the along-row axis of orchard scans whose trunks give only ~50 edge matches.
+  /// Directions of J^T J (unit-weight residuals) with an eigenvalue below this are frozen
+  /// (LOAM's test), on unit-free equations: rotations times the matches' RMS distance from the
+  /// sensor, so an eigenvalue counts matches for rotations as for translations (LOAM mixed m
+  /// and rad, and a yaw seen only through ground bumps passed as well observed). 10 ~ ten
+  /// well-placed matches along that direction: LOAM's 100 froze the along-row axis of orchard
+  /// scans whose trunks give only ~50 edge matches.
   double degeneracy_eigenvalue = 10.0;
   /// Weakly constrained directions (eigenvalue between degeneracy_eigenvalue and this) take the
   /// constant-velocity prediction as a prior whose information fills theirs up to this value:
@@ -31,6 +34,14 @@ struct MappingConfig {
   /// as they were. A soft band rather than LOAM's hard 100, which froze a turn at the wrong
   /// velocity. <= degeneracy_eigenvalue: off.
   double prior_eigenvalue = 100.0;
+  /// The prediction's turn rate decays towards zero with this time constant (s): a weakly
+  /// observed heading follows "keeps its course" more than "keeps turning". Held at its last
+  /// value (pure constant velocity), one spurious 0.5-1 deg step on bare ground became a turn
+  /// held for 80 sweeps (farm road, vlp16: 100 deg of false heading in 8 s). 2 s is about a
+  /// headland turn's length: 0.5 s cut real turns short where the heading is weakly observed
+  /// (farm corner at scan 1400: 16-39 deg lost). Translation keeps constant velocity.
+  /// <= 0: no decay.
+  double turn_rate_decay_s = 2.0;
   double lm_damping = 1e-3;  ///< Levenberg-Marquardt lambda, relative to diag(H)
   double convergence_translation_m = 5e-4;
   double convergence_rotation_rad = 1e-4;
@@ -82,10 +93,13 @@ struct MappingResult {
 /// (surf) distances against the sub-map. Correspondences are re-found when an LM step moved the
 /// pose beyond reuse_translation_m or reuse_rotation_rad since they were found. Directions the
 /// degeneracy test freezes keep T_world_lidar_predicted (the constant-velocity prediction) when
-/// given, else the guess.
+/// given, else the guess; weakly observed ones take it as a prior (prior_eigenvalue) whose
+/// information is scaled by prediction_weight (how much the prediction is worth, 1 at the
+/// sensor's own rate).
 MappingResult match_scan_to_map(const PointCloud& edge_lidar, const PointCloud& surf_lidar,
                                 const SubMap& submap, const Pose& T_world_lidar_guess,
                                 const MappingConfig& config,
-                                const std::optional<Pose>& T_world_lidar_predicted = std::nullopt);
+                                const std::optional<Pose>& T_world_lidar_predicted = std::nullopt,
+                                double prediction_weight = 1.0);
 
 }  // namespace legofn
