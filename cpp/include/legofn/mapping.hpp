@@ -86,7 +86,7 @@ struct MappingResult {
   int iterations = 0;
   int num_edge_matches = 0;
   int num_surf_matches = 0;
-  Vec6 eigenvalues = Vec6::Zero();  ///< of J^T J at the first iteration, ascending
+  Vec6 eigenvalues = Vec6::Zero();  ///< of the unit-free J^T J, first iteration, ascending
 };
 
 /// Refines T_world_lidar by Levenberg-Marquardt on point-to-line (edge) and point-to-plane
