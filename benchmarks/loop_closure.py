@@ -120,9 +120,16 @@ def bench_scene(scene: str, data: Path, methods: list[str], work: Path, args) ->
     path_m = float(np.linalg.norm(np.diff(positions, axis=0), axis=1).sum())
     rows = []
     for method in methods:
-        out = work / "runs" / data.name / method
-        m = pb.measure(pb.command(method, data, out, "rs16"), None)
-        row = {"scene": scene, "method": method, "scans": len(gt), "path_m": path_m, **m}
+        cmd = pb.command(method, data, work / "runs" / data.name / method, "rs16")
+        label = method
+        if method not in ("none", "kiss-icp") and args.candidates != "distance":
+            cmd += ["--loop-candidates", args.candidates]
+            label = f"{method} ({args.candidates})"
+        out = work / "runs" / data.name / label.replace(" (", "-").rstrip(")")
+        cmd[cmd.index("--out") + 1] = str(out)
+        m = pb.measure(cmd, None)
+        row = {"scene": scene, "method": label, "loop": method, "scans": len(gt), "path_m": path_m}
+        row.update(m)
         if m["ok"]:
             ate = evaluate_run(out, data / "poses.txt")
             row["ate_rmse_m"], row["ate_std_m"] = ate["rmse"], ate["std"]
@@ -169,7 +176,7 @@ def table(rows: list[dict]) -> str:
     lines += ["", "| scene | RMSE reduction fn vs icp | fn vs none | paper (vs LeGO-LOAM) |"]
     lines.append("|---|---|---|---|")
     for scene in dict.fromkeys(r["scene"] for r in rows):
-        group = {r["method"]: r for r in rows if r["scene"] == scene}
+        group = {r["loop"]: r for r in rows if r["scene"] == scene}
         lines.append(
             f"| {scene} | {_reduction(group, 'fn', 'icp')} | {_reduction(group, 'fn', 'none')} "
             f"| {PAPER_REDUCTION.get(scene, '-')} |"
@@ -183,6 +190,13 @@ def main() -> int:
     p.add_argument("--methods", default="none,icp,fn,kiss-icp")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--false-loop-m", type=float, default=0.5)
+    p.add_argument(
+        "--candidates",
+        default="distance",
+        choices=("distance", "descriptor", "both"),
+        help="loop candidates of icp/fn (--loop-candidates); the farm's revisits come after a "
+        "turn odometry cannot see, beyond any radius: both",
+    )
     p.add_argument("--stride", type=int, default=1, help="every k-th sweep (short checks)")
     p.add_argument("--frames", type=int, default=None, help="first n sweeps (short checks)")
     p.add_argument("--work", default=str(ROOT / "build" / "bench-loops"))

@@ -64,7 +64,11 @@ dynamic_removal:
 # scans are at most max_loop_distance_m apart (a revisit, not the next aisle), when the
 # registration ends at most max_guess_correction_m from its guess (a longer slide along repeated
 # rows ends on an alias), and when it moves the estimate by at most agreement_allowance_m +
-# agreement_drift_ratio * distance travelled. Uniqueness: re-registered from +-uniqueness_shift_m
+# agreement_drift_ratio * distance travelled and turns it by at most heading_allowance_rad +
+# heading_drift_rad_per_m * distance travelled, unless a turn odometry did not see (its heading
+# from the motion model) explains the correction: a rotation about a point within
+# heading_pivot_radius_m (plus the allowance and drift) of it; its odometry heading is then
+# released in the pose graph (0: no such loops). Uniqueness: re-registered from +-uniqueness_shift_m
 # along x and y, no other converged fit over uniqueness_distinct_m away may reach
 # uniqueness_overlap_ratio of its overlap (a repeated scene: ambiguous); a match within
 # target_half_window keyframes of an ambiguous one is rejected too (the place is aliased).
@@ -78,6 +82,9 @@ loop:
   descriptor_max_distance: 0.3
   fitness_gate_m2: 0.3
   fn_gicp_polish: true
+  heading_allowance_rad: 0.05
+  heading_drift_rad_per_m: 0.0005
+  heading_pivot_radius_m: 5.0
   information_min_sigma_rotation_rad: 0.005
   information_min_sigma_translation_m: 0.05
   max_correspondence_distance_m: 2.0
@@ -157,10 +164,12 @@ odometry:
 
 # Stage 10 (pose_graph.hpp): SE(3) relative-pose factors solved with Ceres; robust loss
 # on loop factors (gnc = graduated non-convexity Geman-McClure, cauchy, huber, none).
+# released_heading_sigma_rad: the heading sigma of an odometry step a loop found a turn lost in.
 pose_graph:
   gnc_step: 1.4
   max_iterations: 50
   odometry_sigma_rotation_rad: 0.002
   odometry_sigma_translation_m: 0.02
+  released_heading_sigma_rad: 1.0
   robust_loss: gnc
   robust_scale: 4.0

@@ -2,13 +2,16 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 
 #include <Eigen/Eigenvalues>
 
 #include "legofn/error.hpp"
 #include "legofn/kdtree.hpp"
+#include "legofn/loop_agreement.hpp"
 #include "legofn/loop_detection.hpp"
 
 namespace legofn {
@@ -24,16 +27,6 @@ std::string format(const char* fmt, double a, double b) {
   char buf[128];
   std::snprintf(buf, sizeof(buf), fmt, a, b);
   return buf;
-}
-
-/// Path length along the keyframe estimates between two keyframes.
-double travelled_m(const std::vector<Keyframe>& keyframes, int from, int to) {
-  double sum = 0.0;
-  for (int i = std::min(from, to); i < std::max(from, to); ++i)
-    sum += (keyframes[static_cast<size_t>(i + 1)].T_world_lidar.translation() -
-            keyframes[static_cast<size_t>(i)].T_world_lidar.translation())
-               .norm();
-  return sum;
 }
 
 /// Share of the source points, moved by T_target_source, within distance_m of the target.
@@ -53,8 +46,7 @@ double overlap_ratio(const PointCloud& source, const PointCloud& target,
 
 std::string LoopCloser::rejection(const registration::RegistrationResult& r,
                                   std::size_t source_size, double overlap,
-                                  double guess_correction_m, double correction_m,
-                                  double allowed_m) const {
+                                  double guess_correction_m) const {
   const double inlier_ratio = static_cast<double>(r.num_inliers) / static_cast<double>(source_size);
   if (!r.converged) return "registration did not converge";
   if (r.fitness >= config_.fitness_gate_m2)
@@ -70,9 +62,6 @@ std::string LoopCloser::rejection(const registration::RegistrationResult& r,
   if (guess_correction_m > config_.max_guess_correction_m)
     return format("slid %.2f m from its guess > %.2f m (an alias of repeated structure)",
                   guess_correction_m, config_.max_guess_correction_m);
-  if (correction_m > allowed_m)
-    return format("disagrees with odometry: correction %.2f m > allowed %.2f m", correction_m,
-                  allowed_m);
   return "";
 }
 
@@ -146,6 +135,11 @@ LoopCloser::LoopCloser(const LoopConfig& config, RegisterFn register_fn)
   if (config_.uniqueness_shift_m < 0.0 || config_.uniqueness_distinct_m < 0.0 ||
       config_.uniqueness_overlap_ratio < 0.0)
     throw InvalidInput("loop closure: uniqueness_* must be >= 0");
+  if (config_.heading_allowance_rad < 0.0 || config_.heading_drift_rad_per_m < 0.0 ||
+      config_.heading_pivot_radius_m < 0.0)
+    throw InvalidInput(
+        "loop closure: heading_allowance_rad, heading_drift_rad_per_m and "
+        "heading_pivot_radius_m must be >= 0");
   if (config_.max_guess_correction_m <= 0.0)
     throw InvalidInput("loop closure: max_guess_correction_m must be positive");
 }
@@ -207,10 +201,39 @@ std::vector<LoopAttempt> LoopCloser::try_close(const std::vector<Keyframe>& keyf
     for (const int a : aliased_matches_)
       if (std::abs(a - c.match) <= config_.target_half_window) aliased = a;
     attempts.push_back(register_candidate(keyframes, query, c, aliased));
-    if (attempts.back().ambiguous) aliased_matches_.push_back(c.match);
-    if (attempts.back().event.accepted) break;
+    LoopAttempt& a = attempts.back();
+    if (a.ambiguous) aliased_matches_.push_back(c.match);
+    if (a.constraint && !a.constraint->heading_released.empty()) {
+      // A pivot loop stands only with a second one that makes the same correction.
+      const PivotClaim claim{
+          q.timestamp_s, q.T_world_lidar,
+          keyframes[static_cast<size_t>(c.match)].T_world_lidar * a.constraint->T_match_query};
+      if (!confirms(claim)) {
+        pending_ = claim;
+        a.constraint.reset();
+        a.event.accepted = false;
+        a.event.information = Mat6::Zero();
+        a.event.reason = "unconfirmed, waits for a second loop: " + a.event.reason;
+        continue;
+      }
+      a.event.reason += "; confirmed by a second loop";
+    }
+    if (a.event.accepted) {
+      pending_.reset();  // the estimates it was judged against are about to change
+      break;
+    }
   }
   return attempts;
+}
+
+bool LoopCloser::confirms(const PivotClaim& claim) const {
+  if (!pending_ || claim.timestamp_s - pending_->timestamp_s > config_.time_gap_s) return false;
+  // The pending correction, applied to this query's estimate, against this loop's claim.
+  const Pose predicted =
+      pending_->T_world_query_loop * pending_->T_world_query.inverse() * claim.T_world_query;
+  const Pose diff = predicted.inverse() * claim.T_world_query_loop;
+  return diff.translation().norm() <= config_.agreement_allowance_m &&
+         Eigen::AngleAxisd(diff.linear()).angle() <= config_.heading_allowance_rad;
 }
 
 LoopAttempt LoopCloser::register_candidate(const std::vector<Keyframe>& keyframes, int query,
@@ -256,19 +279,17 @@ LoopAttempt LoopCloser::register_candidate(const std::vector<Keyframe>& keyframe
       ev.fitness = r.fitness;
       ev.inliers = r.num_inliers;
       ev.T_match_query = r.T_target_source;
-      // Agreement with odometry: how far the loop moves the query from its current estimate.
-      const Pose T_match_query_now = T_match_world * q.T_world_lidar;
-      const double correction_m =
-          (T_match_query_now.inverse() * r.T_target_source).translation().norm();
-      const double allowed_m =
-          config_.agreement_allowance_m +
-          config_.agreement_drift_ratio * travelled_m(keyframes, candidate.match, query);
       const double overlap =
           overlap_ratio(q.loop_cloud, target, r.T_target_source, config_.overlap_distance_m);
       const double guess_correction_m =
           (candidate.T_match_query_guess.inverse() * r.T_target_source).translation().norm();
-      ev.reason =
-          rejection(r, q.loop_cloud.size(), overlap, guess_correction_m, correction_m, allowed_m);
+      ev.reason = rejection(r, q.loop_cloud.size(), overlap, guess_correction_m);
+      LoopAgreement agreement;
+      if (ev.reason.empty()) {
+        agreement =
+            agreement_with_odometry(keyframes, candidate.match, query, r.T_target_source, config_);
+        if (!agreement.agrees) ev.reason = agreement.reason;
+      }
       if (ev.reason.empty() && aliased >= 0)
         ev.reason = format("ambiguous place: keyframe %.0f, %.0f keyframes away, had two fits",
                            static_cast<double>(keyframes[static_cast<size_t>(aliased)].scan_index),
@@ -280,9 +301,10 @@ LoopAttempt LoopCloser::register_candidate(const std::vector<Keyframe>& keyframe
       ev.accepted = ev.reason.empty();
       if (ev.accepted) {
         ev.reason = format("fitness %.3f m^2 < gate %.3f", r.fitness, config_.fitness_gate_m2) +
-                    format(", overlap %.2f >= %.2f", overlap, config_.min_overlap_ratio) +
-                    format(", correction %.2f m <= %.2f m", correction_m, allowed_m);
+                    format(", overlap %.2f >= %.2f", overlap, config_.min_overlap_ratio) + ", " +
+                    agreement.reason;
         attempt.constraint = constraint(r, query, candidate.match);
+        attempt.constraint->heading_released = agreement.released;
         ev.information = attempt.constraint->information;
       }
       ev.reason = tag + ev.reason;

@@ -195,6 +195,19 @@ Vec6 unit_free_scale(const Correspondences& c) {
   return S;
 }
 
+/// 1 / (H^-1)_ii from H's eigen-decomposition: the information on parameter i once the others
+/// are estimated too (0 when a direction touching it has no information).
+double marginal_information(const Eigen::SelfAdjointEigenSolver<Mat6>& es, int i) {
+  double variance = 0.0;
+  for (int k = 0; k < 6; ++k) {
+    const double v2 = es.eigenvectors()(i, k) * es.eigenvectors()(i, k);
+    if (v2 < 1e-12) continue;
+    if (es.eigenvalues()(k) <= 0.0) return 0.0;
+    variance += v2 / es.eigenvalues()(k);
+  }
+  return variance > 0.0 ? 1.0 / variance : 0.0;
+}
+
 /// The update xi of point_jacobian's parameters that takes `from` to `to`.
 Vec6 update_between(const Pose& from, const Pose& to) {
   const Eigen::AngleAxisd w(to.linear() * from.linear().transpose());
@@ -262,6 +275,7 @@ MappingResult match_scan_to_map(const PointCloud& edge_lidar, const PointCloud& 
       const Vec6 S = unit_free_scale(matches);
       const Eigen::SelfAdjointEigenSolver<Mat6> es(S.asDiagonal() * eq.H * S.asDiagonal());
       result.eigenvalues = es.eigenvalues();
+      result.heading_information = marginal_information(es, 2);
       projection.setZero();
       for (int i = 0; i < 6; ++i) {
         if (es.eigenvalues()(i) < config.degeneracy_eigenvalue) {

@@ -116,6 +116,7 @@ FrameResult Pipeline::process(const Scan& scan) {
     // Nothing to match: extrapolate the last motion. Odometry keeps its previous scan, so the
     // next update spans the gap and T_world_last_odom_ stays where it was.
     result.too_few_points = true;
+    result.heading_weak = heading_weak_since_keyframe_ = true;
     result.T_world_lidar = trajectory_pose(scan_index - 1) * last_motion_;
     record_pose(result.T_world_lidar);
     result.times.total_ms = ms_since(lap);
@@ -170,6 +171,8 @@ FrameResult Pipeline::process(const Scan& scan) {
         prediction_weight(period_s, since_prev_s));
     T_world_lidar = m.T_world_lidar;
     result.degenerate = result.degenerate || m.degenerate;
+    result.heading_weak = !m.matched || m.heading_information < mc.prior_eigenvalue;
+    heading_weak_since_keyframe_ = heading_weak_since_keyframe_ || result.heading_weak;
   }
   const bool keyframe = keyframes_.empty() ||
                         is_new_keyframe(keyframes_.back().T_world_lidar.inverse() * T_world_lidar,
@@ -204,6 +207,8 @@ bool Pipeline::add_keyframe(const ScanFeatures& features, PointCloud scan_lidar,
   const ScanFeatures kept = filter_dynamic_objects(features, scan_index, T_world_lidar, result);
   keyframes_.push_back(
       make_keyframe(kept, scan_index, timestamp_s, T_world_lidar, config_.mapping.keyframes));
+  keyframes_.back().heading_weak = heading_weak_since_keyframe_;
+  heading_weak_since_keyframe_ = false;
   const int node = graph_.add_node(T_world_lidar);
   if (node > 0)
     graph_.add_odometry_edge(node - 1, node, graph_.pose(node - 1).inverse() * T_world_lidar);
@@ -219,6 +224,7 @@ bool Pipeline::add_keyframe(const ScanFeatures& features, PointCloud scan_lidar,
       if (attempt.constraint) {
         const LoopConstraint& c = *attempt.constraint;
         graph_.add_loop_edge(c.match_keyframe, c.query_keyframe, c.T_match_query, c.information);
+        for (const int k : c.heading_released) graph_.release_odometry_heading(k);
         accepted = true;
       }
     }

@@ -107,6 +107,19 @@ void PoseGraph::add_odometry_edge(int from, int to, const Pose& T_from_to) {
   edges_.push_back({from, to, T_from_to, information, false});
 }
 
+void PoseGraph::release_odometry_heading(int node) {
+  check_node(node);
+  if (config_.released_heading_sigma_rad <= 0.0)
+    throw InvalidInput("pose graph: released_heading_sigma_rad must be positive");
+  for (PoseGraphEdge& e : edges_) {
+    if (e.robust || e.to != node || e.from != node - 1) continue;
+    e.information.row(2).setZero();
+    e.information.col(2).setZero();
+    e.information(2, 2) =
+        1.0 / (config_.released_heading_sigma_rad * config_.released_heading_sigma_rad);
+  }
+}
+
 void PoseGraph::add_loop_edge(int from, int to, const Pose& T_from_to, const Mat6& information) {
   check_node(from);
   check_node(to);

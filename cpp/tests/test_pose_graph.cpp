@@ -110,6 +110,32 @@ TEST(PoseGraph, GncLossIgnoresOneFalseLoop) {
   EXPECT_LT(robust.chi2(robust.edges()[robust.edges().size() - 2]), 25.0);
 }
 
+TEST(PoseGraph, AReleasedHeadingTakesTheTurnOdometryMissed) {
+  const auto truth = square_loop();
+  const int last = static_cast<int>(truth.size()) - 1;
+  const int corner = 30;  // the step into node 30 turns by 90 deg; odometry measured no turn
+  auto solve = [&](bool release) {
+    PoseGraph graph;
+    Pose T_world_node = truth[0];
+    graph.add_node(T_world_node);
+    for (int i = 1; i <= last; ++i) {
+      Pose T_meas = truth[i - 1].inverse() * truth[i];
+      if (i == corner) T_meas.linear().setIdentity();
+      T_world_node = T_world_node * T_meas;
+      graph.add_node(T_world_node);
+      graph.add_odometry_edge(i - 1, i, T_meas);
+    }
+    graph.add_loop_edge(0, last, truth[0].inverse() * truth[last], loop_information());
+    if (release) graph.release_odometry_heading(corner);
+    EXPECT_TRUE(graph.optimize());
+    return max_position_error(graph.poses(), truth);
+  };
+  // Released, the loop's 90 deg go into the corner's step and every pose is recovered; held,
+  // the robust loss gives the loop up (or it bends the whole square): metres off.
+  EXPECT_LT(solve(true), 0.05);
+  EXPECT_GT(solve(false), 1.0);
+}
+
 TEST(PoseGraph, RejectsBadInput) {
   PoseGraph graph;
   graph.add_node(Pose::Identity());

@@ -29,6 +29,7 @@ py::dict frame_to_dict(const FrameResult& r) {
   d["T_world_lidar"] = Mat4(r.T_world_lidar.matrix());
   d["is_keyframe"] = r.is_keyframe;
   d["degenerate"] = r.degenerate;
+  d["heading_weak"] = r.heading_weak;
   d["too_few_points"] = r.too_few_points;
   d["loop_closed"] = r.loop_closed;
   d["num_points"] = r.num_points;
@@ -184,6 +185,9 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(L, information_min_sigma_rotation_rad)
       .LEGOFN_FIELD(L, agreement_allowance_m)
       .LEGOFN_FIELD(L, agreement_drift_ratio)
+      .LEGOFN_FIELD(L, heading_allowance_rad)
+      .LEGOFN_FIELD(L, heading_drift_rad_per_m)
+      .LEGOFN_FIELD(L, heading_pivot_radius_m)
       .LEGOFN_FIELD(L, max_guess_correction_m)
       .LEGOFN_FIELD(L, uniqueness_shift_m)
       .LEGOFN_FIELD(L, uniqueness_distinct_m)
@@ -210,6 +214,7 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(P, gnc_step)
       .LEGOFN_FIELD(P, odometry_sigma_translation_m)
       .LEGOFN_FIELD(P, odometry_sigma_rotation_rad)
+      .LEGOFN_FIELD(P, released_heading_sigma_rad)
       .LEGOFN_FIELD(P, max_iterations);
   using PC = PipelineConfig;
   py::class_<PC>(m, "PipelineConfig")

@@ -159,6 +159,7 @@ def run_peer_on_dataset(
         "loops_tried": None,
         "loops_accepted": result.extra.get("loops_accepted"),
         "degenerate_scans": None,
+        "heading_weak_scans": None,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

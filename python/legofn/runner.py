@@ -49,6 +49,7 @@ class RunOptions:
 class RunState:
     frames_done: int = 0
     degenerate_scans: int = 0
+    heading_weak_scans: int = 0
     skipped_scans: int = 0
     invalid_points: int = 0
     interrupted: bool = False
@@ -178,6 +179,7 @@ def run_sequence(dataset, pipeline, options: RunOptions, resolved_config: dict) 
             state.timestamps.append(float(frame.timestamp))
             state.invalid_points += int(getattr(frame, "num_invalid", 0))
             state.degenerate_scans += bool(info.get("degenerate", False))
+            state.heading_weak_scans += bool(info.get("heading_weak", False))
             if info.get("skipped", False):
                 state.skipped_scans += 1
                 # Not an error: the scan still gets a pose line (extrapolated motion).
@@ -230,6 +232,8 @@ def run_sequence(dataset, pipeline, options: RunOptions, resolved_config: dict) 
         "loops_tried": len(events),
         "loops_accepted": sum(bool(e["accepted"]) for e in events),
         "degenerate_scans": state.degenerate_scans,
+        # Heading taken from the motion model (bare ground, no structure in range).
+        "heading_weak_scans": state.heading_weak_scans,
         "skipped_scans": state.skipped_scans,
         "invalid_points_dropped": state.invalid_points,
         "map_points": int(len(map_points)),

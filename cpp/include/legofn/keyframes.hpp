@@ -32,6 +32,10 @@ struct Keyframe {
   PointCloud edge;
   PointCloud surf;
   PointCloud loop_cloud;  ///< ground + clusters, for loop registration
+  /// Some sweep since the previous keyframe had its heading from the motion model rather than
+  /// the sub-map (MappingResult::heading_information under MappingConfig::prior_eigenvalue):
+  /// a turn there may have gone unmeasured, so loop closure may put a heading correction here.
+  bool heading_weak = false;
 };
 
 /// True when the motion since the last keyframe exceeds the distance or angle threshold.

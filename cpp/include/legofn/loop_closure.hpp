@@ -89,6 +89,28 @@ struct LoopConfig {
   /// LiDAR odometry drifts ~1-2% of the distance, so 5% still lets real large drift through.
   double agreement_allowance_m = 1.0;
   double agreement_drift_ratio = 0.05;
+  /// and it may turn the query's heading by at most heading_allowance_rad +
+  /// heading_drift_rad_per_m * (distance travelled): the heading of LiDAR odometry among
+  /// structure drifts by well under a degree per 100 m (simulated scenes: loops corrected it by
+  /// under 0.6 deg), while a flipped descriptor match claims 180 deg.
+  double heading_allowance_rad = 0.05;
+  double heading_drift_rad_per_m = 0.0005;
+  /// Unless the heading was lost in a turn odometry could not see (bare ground, no structure in
+  /// range: Keyframe::heading_weak). Then the loop's correction is a rotation of the trajectory
+  /// after that turn about a point in it: from the heading correction dpsi and the position
+  /// correction c the point is p* = p_q - (R(dpsi) - I)^-1 c. A heading lost in pieces along a
+  /// stretch of consecutive heading-weak keyframes (a bare road, then its corner) composes to a
+  /// rotation about a point in the stretch's convex hull, so the loop agrees when p* lies within
+  /// agreement_allowance_m + agreement_drift_ratio * (travelled since the stretch) /
+  /// |2 sin(dpsi / 2)| (drift, through (R - I)^-1) + heading_pivot_radius_m of such a hull (a
+  /// turn's arc bulges by about its radius, 4-8 m for headland turns). Such a loop is accepted
+  /// once a second one within time_gap_s claims the same correction (within
+  /// agreement_allowance_m and heading_allowance_rad at its query): over a farm hundreds of
+  /// descriptor matches pass the fitness gates by aliasing and some land near some heading-weak
+  /// stretch (simulated farm: 9 of 791 without this, two of them 180 deg flips), while the true
+  /// ones after an unseen turn came every 1-2 s with the same correction. The pose graph then
+  /// frees the stretch's odometry headings (PoseGraph::release_odometry_heading). 0: no pivots.
+  double heading_pivot_radius_m = 5.0;
 };
 
 /// One loop candidate that was registered, accepted or not (every one is reported).
@@ -113,6 +135,9 @@ struct LoopConstraint {
   int match_keyframe = 0;
   Pose T_match_query = Pose::Identity();
   Mat6 information = Mat6::Identity();
+  /// The heading-weak keyframes where the loop found the heading lost (LoopConfig::
+  /// heading_pivot_radius_m): their odometry factors should not hold the heading.
+  std::vector<int> heading_released;
 };
 
 struct LoopAttempt {
@@ -149,16 +174,25 @@ class LoopCloser {
                                  const Candidate& candidate, int aliased) const;
   /// Why a registration result fails the gates; empty when it passes.
   std::string rejection(const registration::RegistrationResult& r, std::size_t source_size,
-                        double overlap_ratio, double guess_correction_m, double correction_m,
-                        double allowed_m) const;
+                        double overlap_ratio, double guess_correction_m) const;
   /// The uniqueness test: why the accepted fit is ambiguous (a second one as good), or empty.
   std::string ambiguity(const PointCloud& source, const PointCloud& target,
                         const registration::RegistrationOptions& options,
                         const registration::RegistrationResult& accepted, double overlap) const;
   LoopConstraint constraint(const registration::RegistrationResult& r, int query, int match) const;
 
+  /// A loop that needs a pivot, waiting for a second one to confirm its correction.
+  struct PivotClaim {
+    double timestamp_s = 0.0;
+    Pose T_world_query;       ///< the query's estimate when it was registered
+    Pose T_world_query_loop;  ///< where the loop puts it
+  };
+  /// True when `claim` (a pivot loop) makes the correction pending_ made.
+  bool confirms(const PivotClaim& claim) const;
+
   LoopConfig config_;
   RegisterFn register_;
+  std::optional<PivotClaim> pending_;
   ScanContextDatabase descriptors_;  ///< one entry per keyframe, same index
   std::optional<double> last_attempt_s_;
   std::vector<int> aliased_matches_;  ///< match keyframes of ambiguous loops (aliased places)

@@ -87,6 +87,11 @@ struct MappingResult {
   int num_edge_matches = 0;
   int num_surf_matches = 0;
   Vec6 eigenvalues = Vec6::Zero();  ///< of the unit-free J^T J, first iteration, ascending
+  /// Marginal information of the heading (rotation about world z) in the same unit-free
+  /// equations: 1 / (H_z^-1)_yaw, 0 when the heading is unobserved (or nothing was matched).
+  /// Below prior_eigenvalue the heading leans on the motion model: a turn seen only through
+  /// bare ground is not measured, which loop closure may later correct (LoopConfig).
+  double heading_information = 0.0;
 };
 
 /// Refines T_world_lidar by Levenberg-Marquardt on point-to-line (edge) and point-to-plane

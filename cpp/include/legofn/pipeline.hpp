@@ -47,6 +47,7 @@ struct FrameResult {
   Pose T_world_lidar = Pose::Identity();  ///< current best estimate
   bool is_keyframe = false;
   bool degenerate = false;      ///< odometry or mapping froze a direction
+  bool heading_weak = false;    ///< the heading came from the motion model (Keyframe)
   bool too_few_points = false;  ///< extrapolated from the previous motion, not matched
   bool loop_closed = false;     ///< a loop was accepted and the graph re-optimised
   int num_points = 0;           ///< input points
@@ -131,6 +132,7 @@ class Pipeline {
   Pose T_world_last_odom_ = Pose::Identity();    ///< last scan that went through odometry
   Pose last_motion_ = Pose::Identity();          ///< refined T_prev_curr of the last matched scan
   std::optional<double> last_odom_timestamp_s_;  ///< of the last scan that went through odometry
+  bool heading_weak_since_keyframe_ = false;     ///< Keyframe::heading_weak of the next keyframe
   /// The sub-map with the latest keyframe, built while the next scan goes through the front end
   /// and odometry. Declared last: destroyed (waited for) before what the build reads.
   struct NextMaps {

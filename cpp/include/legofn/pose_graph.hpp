@@ -21,7 +21,10 @@ struct PoseGraphConfig {
   double gnc_step = 1.4;  ///< the GNC control parameter is divided by this per round
   double odometry_sigma_translation_m = 0.02;  ///< per keyframe step
   double odometry_sigma_rotation_rad = 0.002;  ///< per keyframe step
-  int max_iterations = 50;                     ///< per solve
+  /// Heading sigma of an odometry step released by release_odometry_heading(): a turn the
+  /// sensor did not see could have been anything, so ~1 rad leaves it to the loops.
+  double released_heading_sigma_rad = 1.0;
+  int max_iterations = 50;  ///< per solve
 };
 
 /// One relative-pose factor: T_from_to measured with a 6x6 information matrix in
@@ -43,6 +46,11 @@ class PoseGraph {
   int add_node(const Pose& T_world_node);
   /// Odometry factor between two nodes, with the configured odometry sigmas.
   void add_odometry_edge(int from, int to, const Pose& T_from_to);
+  /// The odometry factor into `node` stops holding the rotation about its z axis (sigma
+  /// released_heading_sigma_rad): a loop found the heading lost there, in a turn odometry had
+  /// from the motion model only. The loop's heading correction then goes there, not into a bend
+  /// of every step since the match. No-op without such a factor.
+  void release_odometry_heading(int node);
   /// Loop factor between two nodes with the given information (robust).
   void add_loop_edge(int from, int to, const Pose& T_from_to, const Mat6& information);
 

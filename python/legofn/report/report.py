@@ -25,6 +25,7 @@ SUMMARY_ROWS = [
     ("loops_tried", "loop candidates"),
     ("loops_accepted", "loops accepted"),
     ("degenerate_scans", "degenerate scans"),
+    ("heading_weak_scans", "scans with a weakly observed heading"),
 ]
 
 
