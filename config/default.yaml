@@ -64,20 +64,24 @@ dynamic_removal:
 # scans are at most max_loop_distance_m apart (a revisit, not the next aisle), when the
 # registration ends at most max_guess_correction_m from its guess (a longer slide along repeated
 # rows ends on an alias), and when it moves the estimate by at most agreement_allowance_m +
-# agreement_drift_ratio * distance travelled and turns it by at most heading_allowance_rad +
-# heading_drift_rad_per_m * distance travelled, unless a turn odometry did not see (its heading
+# agreement_drift_ratio * distance travelled among structure + agreement_weak_drift_ratio *
+# distance through heading-weak keyframes (bare ground), turns it by at most
+# heading_allowance_rad + heading_drift_rad_per_m * distance travelled, unless a turn odometry did not see (its heading
 # from the motion model) explains the correction: a rotation about a point within
 # heading_pivot_radius_m (plus the allowance and drift) of it; its odometry heading is then
 # released in the pose graph (0: no such loops). Uniqueness: re-registered from +-uniqueness_shift_m
 # along x and y, no other converged fit over uniqueness_distinct_m away may reach
 # uniqueness_overlap_ratio of its overlap (a repeated scene: ambiguous); a match within
-# target_half_window keyframes of an ambiguous one is rejected too (the place is aliased).
+# target_half_window keyframes of an ambiguous one is rejected too (the place is aliased). A
+# second fit over uniqueness_wrong_basin_ratio times the overlap is the better fit: the loop is
+# rejected (a wrong basin), the place not marked aliased.
 # Loop factors carry the registration's Hessian, scaled down so that no direction is more certain
 # than information_min_sigma_translation_m / information_min_sigma_rotation_rad.
 # fn_gicp_polish: fn ends with a GICP pass from NDT's result (false: the paper's fn exactly).
 loop:
   agreement_allowance_m: 1.0
-  agreement_drift_ratio: 0.05
+  agreement_drift_ratio: 0.02
+  agreement_weak_drift_ratio: 0.05
   candidates: distance
   descriptor_max_distance: 0.3
   fitness_gate_m2: 0.3
@@ -108,6 +112,7 @@ loop:
   target_voxel_m: 0.4
   uniqueness_distinct_m: 1.0
   uniqueness_overlap_ratio: 1.0
+  uniqueness_wrong_basin_ratio: 1.25
   uniqueness_shift_m: 2.0
   time_gap_s: 30.0
   use_registration_information: true

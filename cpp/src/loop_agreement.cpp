@@ -76,8 +76,14 @@ LoopAgreement agreement_with_odometry(const std::vector<Keyframe>& keyframes, in
   const Vec3 c = T_world_query_loop.translation() - T_world_query.translation();
   const Mat3 R_c = T_world_query_loop.linear() * T_world_query.linear().transpose();
   const double dpsi = std::atan2(R_c(1, 0), R_c(0, 0));
-  const double travelled = travelled_m(keyframes, match, query);
-  const double allowed_m = config.agreement_allowance_m + config.agreement_drift_ratio * travelled;
+  double observed = 0.0, weak = 0.0;  // travelled among structure / through heading-weak ones
+  for (int i = match; i < query; ++i) {
+    const double step = travelled_m(keyframes, i, i + 1);
+    (keyframes[static_cast<size_t>(i + 1)].heading_weak ? weak : observed) += step;
+  }
+  const double travelled = observed + weak;
+  const double allowed_m = config.agreement_allowance_m + config.agreement_drift_ratio * observed +
+                           config.agreement_weak_drift_ratio * weak;
   const double allowed_rad =
       config.heading_allowance_rad + config.heading_drift_rad_per_m * travelled;
   if (c.norm() <= allowed_m && std::abs(dpsi) <= allowed_rad) {
@@ -122,9 +128,9 @@ LoopAgreement agreement_with_odometry(const std::vector<Keyframe>& keyframes, in
     for (const int s : stretch) points.push_back(position(s));
     const double d = hull_distance(points, p_star);
     const double since_start = kf.heading_weak ? since : since - travelled_m(keyframes, k, k + 1);
-    const double slack =
-        d - (config.agreement_allowance_m + config.agreement_drift_ratio * since_start / lever +
-             config.heading_pivot_radius_m);
+    const double slack = d - (config.agreement_allowance_m +
+                              config.agreement_weak_drift_ratio * since_start / lever +
+                              config.heading_pivot_radius_m);
     if (slack < best_slack) best_slack = slack, best_d = d, best = stretch;
     stretch.clear();
   }

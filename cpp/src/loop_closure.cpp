@@ -65,7 +65,7 @@ std::string LoopCloser::rejection(const registration::RegistrationResult& r,
   return "";
 }
 
-std::string LoopCloser::ambiguity(const PointCloud& source, const PointCloud& target,
+std::string LoopCloser::ambiguity(bool& aliased, const PointCloud& source, const PointCloud& target,
                                   const registration::RegistrationOptions& options,
                                   const registration::RegistrationResult& accepted,
                                   double overlap) const {
@@ -85,10 +85,13 @@ std::string LoopCloser::ambiguity(const PointCloud& source, const PointCloud& ta
     const double o2 = overlap_ratio(source, target, r.T_target_source, config_.overlap_distance_m);
     if (o2 > best_overlap) best_overlap = o2, best_away_m = away_m;
   }
-  if (best_away_m > 0.0 && best_overlap >= config_.uniqueness_overlap_ratio * overlap)
-    return format("ambiguous: a fit %.2f m away has overlap %.2f", best_away_m, best_overlap) +
-           format(" (accepted %.2f)", overlap, 0.0);
-  return "";
+  aliased = false;
+  if (best_away_m <= 0.0 || best_overlap < config_.uniqueness_overlap_ratio * overlap) return "";
+  const std::string fits = format("a fit %.2f m away has overlap %.2f", best_away_m, best_overlap) +
+                           format(" (accepted %.2f)", overlap, 0.0);
+  if (best_overlap > config_.uniqueness_wrong_basin_ratio * overlap) return "wrong basin: " + fits;
+  aliased = true;
+  return "ambiguous: " + fits;
 }
 
 LoopConstraint LoopCloser::constraint(const registration::RegistrationResult& r, int query,
@@ -129,11 +132,12 @@ LoopCloser::LoopCloser(const LoopConfig& config, RegisterFn register_fn)
   if (config_.information_min_sigma_translation_m < 0.0 ||
       config_.information_min_sigma_rotation_rad < 0.0)
     throw InvalidInput("loop closure: information_min_sigma_* must be >= 0");
-  if (config_.agreement_allowance_m < 0.0 || config_.agreement_drift_ratio < 0.0)
+  if (config_.agreement_allowance_m < 0.0 || config_.agreement_drift_ratio < 0.0 ||
+      config_.agreement_weak_drift_ratio < 0.0)
     throw InvalidInput(
-        "loop closure: agreement_allowance_m and agreement_drift_ratio must be >= 0");
+        "loop closure: agreement_allowance_m and agreement_*drift_ratio must be >= 0");
   if (config_.uniqueness_shift_m < 0.0 || config_.uniqueness_distinct_m < 0.0 ||
-      config_.uniqueness_overlap_ratio < 0.0)
+      config_.uniqueness_overlap_ratio < 0.0 || config_.uniqueness_wrong_basin_ratio < 0.0)
     throw InvalidInput("loop closure: uniqueness_* must be >= 0");
   if (config_.heading_allowance_rad < 0.0 || config_.heading_drift_rad_per_m < 0.0 ||
       config_.heading_pivot_radius_m < 0.0)
@@ -295,8 +299,7 @@ LoopAttempt LoopCloser::register_candidate(const std::vector<Keyframe>& keyframe
                            static_cast<double>(keyframes[static_cast<size_t>(aliased)].scan_index),
                            static_cast<double>(std::abs(aliased - candidate.match)));
       if (ev.reason.empty()) {
-        ev.reason = ambiguity(q.loop_cloud, target, options, r, overlap);
-        attempt.ambiguous = !ev.reason.empty();
+        ev.reason = ambiguity(attempt.ambiguous, q.loop_cloud, target, options, r, overlap);
       }
       ev.accepted = ev.reason.empty();
       if (ev.accepted) {

@@ -148,7 +148,7 @@ TEST(LoopCloser, OdometryAgreementRejectsAWildlyWrongRegistration) {
   const auto kfs = observed_keyframes(w);
   const int query = static_cast<int>(kfs.size()) - 1;
   // A registration that claims a perfect fit 15 m away from where odometry puts the query
-  // (about 50 m travelled since the match: 1 m + 5% = 3.5 m allowed).
+  // (about 50 m travelled since the match: 1 m + 2% = 2 m allowed).
   Pose T_claimed = Pose::Identity();
   RegisterFn liar = [&](const PointCloud& src, const PointCloud&,
                         const registration::RegistrationOptions& opt) {
@@ -203,7 +203,7 @@ TEST(LoopCloser, DescriptorFindsTheRevisitUnderDriftBeyondTheRadius) {
   ASSERT_FALSE(
       find_loop_candidate(kfs, query, config.search_radius_m, config.time_gap_s).has_value());
   config.target_voxel_m = 0.0;
-  config.agreement_drift_ratio = 0.1;  // 9 m over ~130 m: a drift beyond the default 5%
+  config.agreement_drift_ratio = 0.1;  // 9 m over ~130 m: a drift beyond the default 2%
 
   // The true revisit: the first-lap keyframe nearest to the query's true position.
   int match = 0;

@@ -204,6 +204,25 @@ TEST(LoopGates, AnAmbiguousFitOneTreeOverIsRejected) {
   const LoopEvent later = attempt(closer, 110.0);
   EXPECT_FALSE(later.accepted);
   EXPECT_NE(later.reason.find("ambiguous place"), std::string::npos) << later.reason;
+
+  // A first registration that stopped a layer of crowns (1 m) too high, in a wrong basin (half
+  // the points within 0.3 m), while every shifted start finds the true fit: that loop is
+  // rejected, but the place is not aliased, and the next loop there, registered well, is
+  // accepted.
+  LoopConfig loose;
+  loose.min_overlap_ratio = 0.3;
+  int calls = 0;
+  LoopCloser basin(loose, [&](const PointCloud& s, const PointCloud& t,
+                              const registration::RegistrationOptions& o) {
+    registration::RegistrationResult r = reg(s, t, o);
+    if (calls++ == 0) r.T_target_source.translation().z() += 1.0;  // the candidate's own start
+    return r;
+  });
+  const LoopEvent wrong = attempt(basin, 100.0);
+  EXPECT_FALSE(wrong.accepted);
+  EXPECT_NE(wrong.reason.find("wrong basin"), std::string::npos) << wrong.reason;
+  const LoopEvent next = attempt(basin, 110.0);
+  EXPECT_TRUE(next.accepted) << next.reason;
 }
 
 }  // namespace

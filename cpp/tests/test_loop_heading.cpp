@@ -90,14 +90,14 @@ std::vector<LoopAttempt> close_each(LoopCloser& closer, Oracle& oracle,
 TEST(LoopHeading, ALostTurnExplainsTheHeadingCorrectionAWrongFitDoesNot) {
   const int lap = static_cast<int>(std::round(2 * M_PI * kRadiusM));
   const std::vector<Pose> truth = circle(lap + 3);
-  const int lost = lap - 30;
+  const int lost = lap - 12;
   const double lost_rad = 0.2;  // 11 deg: beyond the heading allowance for ~130 m
   std::vector<Keyframe> kfs = lost_turn(truth, lost, lost_rad);
   const LoopConfig config = judged_by_agreement();
   Oracle oracle{truth, kfs};
 
   // No heading-weak keyframe: the true loops turn the heading by 11 deg, more than odometry
-  // drifts (the drifted estimates are ~5 m off, the distance search still finds the start).
+  // drifts (the drifted estimates are ~2.5 m off, within the position allowance).
   LoopCloser strict(config, oracle.fn());
   for (const LoopAttempt& a : close_each(strict, oracle, kfs, lap, lap + 2)) {
     EXPECT_FALSE(a.event.accepted);
@@ -122,7 +122,7 @@ TEST(LoopHeading, ALostTurnExplainsTheHeadingCorrectionAWrongFitDoesNot) {
 
   // A long weak stretch through the turn: what is released is the turn's neighbourhood (within
   // heading_pivot_radius_m of the stretch's closest approach to the pivot), not all of it.
-  for (int k = lost - 20; k <= lost + 20; ++k) kfs[static_cast<size_t>(k)].heading_weak = true;
+  for (int k = lost - 20; k <= lost + 8; ++k) kfs[static_cast<size_t>(k)].heading_weak = true;
   LoopCloser stretch(config, oracle.fn());
   const auto released = close_each(stretch, oracle, kfs, lap, lap + 1);
   ASSERT_TRUE(released.back().constraint.has_value()) << released.back().event.reason;
@@ -131,7 +131,7 @@ TEST(LoopHeading, ALostTurnExplainsTheHeadingCorrectionAWrongFitDoesNot) {
   EXPECT_LE(freed.front(), lost);
   EXPECT_GE(freed.back(), lost);
   EXPECT_LE(freed.size(), 11u);  // 1 m per keyframe: at most +-5 around the turn
-  for (int k = lost - 20; k <= lost + 20; ++k) kfs[static_cast<size_t>(k)].heading_weak = k == lost;
+  for (int k = lost - 20; k <= lost + 8; ++k) kfs[static_cast<size_t>(k)].heading_weak = k == lost;
 
   // A second loop that claims a different correction (1.5 m off) does not confirm the first.
   LoopCloser unconfirmed(config, oracle.fn());

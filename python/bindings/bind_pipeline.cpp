@@ -185,13 +185,15 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(L, information_min_sigma_rotation_rad)
       .LEGOFN_FIELD(L, agreement_allowance_m)
       .LEGOFN_FIELD(L, agreement_drift_ratio)
+      .LEGOFN_FIELD(L, agreement_weak_drift_ratio)
       .LEGOFN_FIELD(L, heading_allowance_rad)
       .LEGOFN_FIELD(L, heading_drift_rad_per_m)
       .LEGOFN_FIELD(L, heading_pivot_radius_m)
       .LEGOFN_FIELD(L, max_guess_correction_m)
       .LEGOFN_FIELD(L, uniqueness_shift_m)
       .LEGOFN_FIELD(L, uniqueness_distinct_m)
-      .LEGOFN_FIELD(L, uniqueness_overlap_ratio);
+      .LEGOFN_FIELD(L, uniqueness_overlap_ratio)
+      .LEGOFN_FIELD(L, uniqueness_wrong_basin_ratio);
   using D = DynamicRemovalConfig;
   py::class_<D>(m, "DynamicRemovalConfig")
       .def(py::init<>())

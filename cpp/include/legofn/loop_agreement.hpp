@@ -19,8 +19,10 @@ struct LoopAgreement {
 };
 
 /// The loop claims the query is at T_world_match * T_match_query. It agrees with odometry when
-/// that moves the query by at most agreement_allowance_m + agreement_drift_ratio * d and turns
-/// it by at most heading_allowance_rad + heading_drift_rad_per_m * d (d: distance travelled), or
+/// that moves the query by at most agreement_allowance_m + agreement_drift_ratio * d_observed +
+/// agreement_weak_drift_ratio * d_weak and turns it by at most heading_allowance_rad +
+/// heading_drift_rad_per_m * d (d: distance travelled since the match, d_weak the part of it
+/// through heading-weak keyframes), or
 /// when the correction is a rotation of what followed a heading-weak stretch about a point in
 /// it (LoopConfig::heading_pivot_radius_m).
 LoopAgreement agreement_with_odometry(const std::vector<Keyframe>& keyframes, int match, int query,

@@ -66,6 +66,12 @@ struct LoopConfig {
   double uniqueness_shift_m = 2.0;
   double uniqueness_distinct_m = 1.0;
   double uniqueness_overlap_ratio = 1.0;
+  /// A second fit with over this times the accepted overlap is not an alias but the better fit:
+  /// the registration stopped in a wrong basin. The loop is rejected, the place not marked
+  /// aliased (farm: aliases at 1.01-1.14 of the accepted overlap; a descriptor start that ended
+  /// at 0.63 against a fit at 0.94 marked the place of the farm's true revisits as aliased and
+  /// the true loops after it, at fitness 0.05 m^2, were all rejected).
+  double uniqueness_wrong_basin_ratio = 1.25;
   double max_correspondence_distance_m = 2.0;
   int max_iterations = 64;
   /// fn only: end with a GICP pass from NDT's result (registration::FnOptions::gicp_polish);
@@ -83,12 +89,17 @@ struct LoopConfig {
   double information_min_sigma_translation_m = 0.05;
   double information_min_sigma_rotation_rad = 0.005;
   /// Agreement with odometry: a loop may move the query's estimate by at most
-  /// agreement_allowance_m + agreement_drift_ratio * (distance travelled from match to query),
-  /// the drift odometry can have accumulated; a larger correction is a wrong registration. In
-  /// orchards the typical wrong one is aliasing by a row spacing (4-5 m) from a descriptor match:
-  /// LiDAR odometry drifts ~1-2% of the distance, so 5% still lets real large drift through.
+  /// agreement_allowance_m + agreement_drift_ratio * (distance travelled from match to query
+  /// among structure) + agreement_weak_drift_ratio * (distance travelled through heading-weak
+  /// keyframes), the drift odometry can have accumulated; a larger correction is a wrong
+  /// registration. In orchards the typical wrong one is aliasing by one or two row spacings
+  /// (4-10 m) from a descriptor match. LiDAR odometry among structure drifts ~1-2 % of the
+  /// distance (true loops on the simulated scenes corrected under 0.3 %); on bare ground, where
+  /// the motion model carries the estimate, more. With 5 % everywhere, 6 descriptor aliases
+  /// 4.3-9.5 m off passed on the simulated farm, each after ~180 m of well-observed rows.
   double agreement_allowance_m = 1.0;
-  double agreement_drift_ratio = 0.05;
+  double agreement_drift_ratio = 0.02;
+  double agreement_weak_drift_ratio = 0.05;
   /// and it may turn the query's heading by at most heading_allowance_rad +
   /// heading_drift_rad_per_m * (distance travelled): the heading of LiDAR odometry among
   /// structure drifts by well under a degree per 100 m (simulated scenes: loops corrected it by
@@ -101,7 +112,7 @@ struct LoopConfig {
   /// correction c the point is p* = p_q - (R(dpsi) - I)^-1 c. A heading lost in pieces along a
   /// stretch of consecutive heading-weak keyframes (a bare road, then its corner) composes to a
   /// rotation about a point in the stretch's convex hull, so the loop agrees when p* lies within
-  /// agreement_allowance_m + agreement_drift_ratio * (travelled since the stretch) /
+  /// agreement_allowance_m + agreement_weak_drift_ratio * (travelled since the stretch) /
   /// |2 sin(dpsi / 2)| (drift, through (R - I)^-1) + heading_pivot_radius_m of such a hull (a
   /// turn's arc bulges by about its radius, 4-8 m for headland turns). Such a loop is accepted
   /// once a second one within time_gap_s claims the same correction (within
@@ -175,8 +186,9 @@ class LoopCloser {
   /// Why a registration result fails the gates; empty when it passes.
   std::string rejection(const registration::RegistrationResult& r, std::size_t source_size,
                         double overlap_ratio, double guess_correction_m) const;
-  /// The uniqueness test: why the accepted fit is ambiguous (a second one as good), or empty.
-  std::string ambiguity(const PointCloud& source, const PointCloud& target,
+  /// The uniqueness test: why the accepted fit is ambiguous (a second one as good), or empty;
+  /// `aliased` is set when that makes the place aliased (not a registration in a wrong basin).
+  std::string ambiguity(bool& aliased, const PointCloud& source, const PointCloud& target,
                         const registration::RegistrationOptions& options,
                         const registration::RegistrationResult& accepted, double overlap) const;
   LoopConstraint constraint(const registration::RegistrationResult& r, int query, int match) const;
