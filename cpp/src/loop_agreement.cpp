@@ -2,8 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
+
+#include "format.hpp"
 
 namespace legofn {
 namespace {
@@ -11,11 +12,7 @@ namespace {
 using Vec2 = Eigen::Vector2d;
 constexpr double kDeg = 180.0 / M_PI;
 
-std::string format(const char* fmt, double a, double b = 0.0) {
-  char buf[160];
-  std::snprintf(buf, sizeof(buf), fmt, a, b);
-  return buf;
-}
+using detail::format;
 
 double cross(const Vec2& o, const Vec2& a, const Vec2& b) {
   return (a - o).x() * (b - o).y() - (a - o).y() * (b - o).x();

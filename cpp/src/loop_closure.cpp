@@ -2,11 +2,11 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
 #include <cstdlib>
 
 #include <Eigen/Eigenvalues>
 
+#include "format.hpp"
 #include "legofn/error.hpp"
 #include "legofn/kdtree.hpp"
 #include "legofn/loop_agreement.hpp"
@@ -21,11 +21,7 @@ bool positive_definite(const Mat6& m) {
   return m.allFinite() && Eigen::LLT<Mat6>(m).info() == Eigen::Success;
 }
 
-std::string format(const char* fmt, double a, double b) {
-  char buf[128];
-  std::snprintf(buf, sizeof(buf), fmt, a, b);
-  return buf;
-}
+using detail::format;
 
 /// Share of the source points, moved by T_target_source, within distance_m of the target.
 double overlap_ratio(const PointCloud& source, const PointCloud& target,
