@@ -73,11 +73,13 @@ LoopAgreement agreement_with_odometry(const std::vector<Keyframe>& keyframes, in
   const Vec3 c = T_world_query_loop.translation() - T_world_query.translation();
   const Mat3 R_c = T_world_query_loop.linear() * T_world_query.linear().transpose();
   const double dpsi = std::atan2(R_c(1, 0), R_c(0, 0));
+  // step(i): travelled from keyframe i to i + 1, for i in [match, query).
+  std::vector<double> steps;
+  for (int i = match; i < query; ++i) steps.push_back(travelled_m(keyframes, i, i + 1));
+  const auto step = [&](int i) { return steps[static_cast<size_t>(i - match)]; };
   double observed = 0.0, weak = 0.0;  // travelled among structure / through heading-weak ones
-  for (int i = match; i < query; ++i) {
-    const double step = travelled_m(keyframes, i, i + 1);
-    (keyframes[static_cast<size_t>(i + 1)].heading_weak ? weak : observed) += step;
-  }
+  for (int i = match; i < query; ++i)
+    (keyframes[static_cast<size_t>(i + 1)].heading_weak ? weak : observed) += step(i);
   const double travelled = observed + weak;
   const double allowed_m = config.agreement_allowance_m + config.agreement_drift_ratio * observed +
                            config.agreement_weak_drift_ratio * weak;
@@ -114,17 +116,14 @@ LoopAgreement agreement_with_odometry(const std::vector<Keyframe>& keyframes, in
   double since = 0.0;        // travelled from keyframe k to the query
   for (int k = query; k > match; --k) {
     const Keyframe& kf = keyframes[static_cast<size_t>(k)];
-    if (k < query)
-      since += (keyframes[static_cast<size_t>(k + 1)].T_world_lidar.translation() -
-                kf.T_world_lidar.translation())
-                   .norm();
+    if (k < query) since += step(k);
     if (kf.heading_weak) stretch.push_back(k);
     if ((kf.heading_weak && k > match + 1) || stretch.empty()) continue;
     // A stretch ends (its oldest keyframe is stretch.back(), `since` covers it when k is in it).
     std::vector<Vec2> points;
     for (const int s : stretch) points.push_back(position(s));
     const double d = hull_distance(points, p_star);
-    const double since_start = kf.heading_weak ? since : since - travelled_m(keyframes, k, k + 1);
+    const double since_start = kf.heading_weak ? since : since - step(k);
     const double slack = d - (config.agreement_allowance_m +
                               config.agreement_weak_drift_ratio * since_start / lever +
                               config.heading_pivot_radius_m);
