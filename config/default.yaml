@@ -1,10 +1,10 @@
 # LeGO-LOAM-FN default configuration: every parameter with its default.
-# The defaults are defined once, in the C++ config structs (cpp/include/legofn/*.hpp, where each
+# The defaults are defined once, in the C++ config structs (cpp/include/legofn/<stage>/, where each
 # field is documented); this file mirrors them (a test checks it) and documents the layout.
 # Override any subset with `legofn run --config FILE` or legofn.Pipeline(config=...).
 # Units are in the names: _m metres, _rad radians, _s seconds, _m2 square metres.
 
-# Stages 1-4 (frontend.hpp): range image, ground segmentation, clustering (clusters under
+# Stages 1-4 (frontend/frontend.hpp): range image, ground segmentation, clustering (clusters under
 # min_cluster_points are dropped, paper step 1), edge/planar features, de-skewing.
 frontend:
   clustering:
@@ -36,7 +36,7 @@ frontend:
   range_image:
     elevation_tolerance_rad: 0.035
 
-# Stage 7 (dynamic_removal.hpp, paper step 2): a keyframe cluster is dynamic when few of its
+# Stage 7 (dynamic/dynamic_removal.hpp, paper step 2): a keyframe cluster is dynamic when few of its
 # points have support in the loop clouds of the latest submap_keyframes keyframes and many lie
 # where one of the free_space_keyframes latest keyframes' full scans saw through (a longer
 # return, or within no_return_max_range_m no return in the pixel and no_return_window_columns
@@ -55,7 +55,7 @@ dynamic_removal:
   submap_keyframes: 10
   support_radius_m: 0.3
 
-# Stages 8-9 (loop_closure.hpp): method none|icp|gicp|fn|...; candidates distance|descriptor|both.
+# Stages 8-9 (loop/closer.hpp): method none|icp|gicp|fn|...; candidates distance|descriptor|both.
 # distance: the nearest keyframe within search_radius_m and older than time_gap_s (LeGO-LOAM:
 # 7 m, 30 s, +-25 keyframes, 0.3); descriptor: the Scan Context match older than time_gap_s
 # within descriptor_max_distance, for drift beyond the radius. Each is registered against the
@@ -120,7 +120,7 @@ loop:
 # Downsampling of the output map (Pipeline.map()).
 map_voxel_m: 0.2
 
-# Stage 6 (mapping.hpp, keyframes.hpp): scan-to-sub-map matching against the latest
+# Stage 6 (mapping/mapping.hpp, keyframes.hpp): scan-to-sub-map matching against the latest
 # submap_keyframes keyframes; a keyframe every keyframes.distance_m or keyframes.angle_rad.
 mapping:
   convergence_rotation_rad: 0.0001
@@ -151,7 +151,7 @@ mapping:
 # Scans with fewer edge + planar features are not matched: their pose is extrapolated.
 min_feature_points: 50
 
-# Stage 5 (odometry.hpp): two-step Levenberg-Marquardt scan-to-scan odometry.
+# Stage 5 (odometry/odometry.hpp): two-step Levenberg-Marquardt scan-to-scan odometry.
 odometry:
   constant_velocity_prior: true
   convergence_rotation_rad: 1.0e-05
@@ -164,10 +164,11 @@ odometry:
   max_iterations: 25
   max_rounds: 3
   max_row_gap: 2
+  reassociate_every: 5
   round_rotation_rad: 0.0017
   round_translation_m: 0.01
 
-# Stage 10 (pose_graph.hpp): SE(3) relative-pose factors solved with Ceres; robust loss
+# Stage 10 (backend/pose_graph.hpp): SE(3) relative-pose factors solved with Ceres; robust loss
 # on loop factors (gnc = graduated non-convexity Geman-McClure, cauchy, huber, none).
 # released_heading_sigma_rad: the heading sigma of an odometry step a loop found a turn lost in.
 pose_graph:

@@ -6,23 +6,39 @@ find_package(nanoflann REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(OpenMP REQUIRED)
 
-# Every stage is one .cpp in src/; the glob keeps the list in one place.
-file(GLOB LEGOFN_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+# One folder per stage of the paper (src/<stage>/, include/legofn/<stage>/); the glob keeps the
+# list in one place. The orchard simulator is a library of its own: only the bindings and the
+# tests link it, a robot's build never does.
+file(GLOB LEGOFN_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*/*.cpp)
+list(FILTER LEGOFN_CORE_SOURCES EXCLUDE REGEX "/src/sim/")
 add_library(legofn_core STATIC ${LEGOFN_CORE_SOURCES})
 add_library(legofn::core ALIAS legofn_core)
 set_target_properties(legofn_core PROPERTIES EXPORT_NAME core OUTPUT_NAME legofn_core)
 target_include_directories(legofn_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# The version is project(legofn VERSION ...), the one place it is written.
+target_compile_definitions(legofn_core PRIVATE LEGOFN_VERSION="${PROJECT_VERSION}")
+# Private headers (util/parallel.hpp, odometry/solver.hpp, ...) stay in src/.
+target_include_directories(legofn_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(legofn_core PUBLIC Eigen3::Eigen nanoflann::nanoflann Ceres::ceres
                                          OpenMP::OpenMP_CXX)
 target_compile_features(legofn_core PUBLIC cxx_std_17)
 target_compile_options(legofn_core PRIVATE -Wall -Wextra -Wpedantic -Werror
                                            $<$<CONFIG:Release>:-O3>)
 
+file(GLOB LEGOFN_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/sim/*.cpp)
+add_library(legofn_sim STATIC ${LEGOFN_SIM_SOURCES})
+add_library(legofn::sim ALIAS legofn_sim)
+target_link_libraries(legofn_sim PUBLIC legofn_core)
+target_include_directories(legofn_sim PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_compile_options(legofn_sim PRIVATE -Wall -Wextra -Wpedantic -Werror
+                                          $<$<CONFIG:Release>:-O3>)
+
 install(TARGETS legofn_core EXPORT legofnTargets COMPONENT core
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY include/legofn DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT core)
+install(DIRECTORY include/legofn DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT core
+        PATTERN sim EXCLUDE)
 install(EXPORT legofnTargets NAMESPACE legofn:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/legofn
         COMPONENT core)
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/legofnConfig.cmake.in

@@ -3,9 +3,9 @@
 #include <map>
 #include <set>
 
-#include "legofn/clustering.hpp"
-#include "legofn/error.hpp"
-#include "legofn/ground_segmentation.hpp"
+#include "legofn/core/error.hpp"
+#include "legofn/frontend/clustering.hpp"
+#include "legofn/frontend/ground_segmentation.hpp"
 #include "test_frontend_scene.hpp"
 
 using namespace legofn;

@@ -4,8 +4,8 @@
 #include <limits>
 #include <optional>
 
-#include "legofn/dynamic_removal.hpp"
-#include "legofn/error.hpp"
+#include "legofn/core/error.hpp"
+#include "legofn/dynamic/dynamic_removal.hpp"
 
 using legofn::PointCloud;
 using legofn::Pose;

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "legofn/frontend.hpp"
+#include "legofn/frontend/frontend.hpp"
 #include "test_frontend_scene.hpp"
 
 using namespace legofn;

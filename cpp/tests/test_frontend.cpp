@@ -2,9 +2,9 @@
 
 #include <limits>
 
-#include "legofn/deskew.hpp"
-#include "legofn/error.hpp"
-#include "legofn/frontend.hpp"
+#include "legofn/core/error.hpp"
+#include "legofn/frontend/deskew.hpp"
+#include "legofn/frontend/frontend.hpp"
 #include "test_frontend_scene.hpp"
 
 using namespace legofn;

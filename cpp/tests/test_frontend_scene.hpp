@@ -6,9 +6,9 @@
 #include <limits>
 #include <vector>
 
-#include "legofn/deskew.hpp"
-#include "legofn/sensor.hpp"
-#include "legofn/types.hpp"
+#include "legofn/core/sensor.hpp"
+#include "legofn/core/types.hpp"
+#include "legofn/frontend/deskew.hpp"
 
 namespace legofn::synth {
 

@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "legofn/ground_segmentation.hpp"
+#include "legofn/frontend/ground_segmentation.hpp"
 #include "test_frontend_scene.hpp"
 
 using namespace legofn;

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <random>
 
-#include "legofn/kdtree.hpp"
-#include "legofn/voxel_grid.hpp"
+#include "legofn/util/kdtree.hpp"
+#include "legofn/util/voxel_grid.hpp"
 
 using legofn::KdTree;
 using legofn::PointCloud;

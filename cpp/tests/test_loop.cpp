@@ -4,9 +4,9 @@
 #include <limits>
 #include <random>
 
-#include "legofn/error.hpp"
-#include "legofn/loop_closure.hpp"
-#include "legofn/loop_detection.hpp"
+#include "legofn/core/error.hpp"
+#include "legofn/loop/candidates.hpp"
+#include "legofn/loop/closer.hpp"
 
 namespace legofn {
 namespace {
@@ -224,15 +224,15 @@ TEST(LoopCloser, DescriptorFindsTheRevisitUnderDriftBeyondTheRadius) {
     r.num_inliers = src.size();
     return r;
   };
-  config.candidates = "distance";
+  config.candidates = LoopCandidates::kDistance;
   EXPECT_TRUE(LoopCloser(config, oracle).try_close(kfs, query).empty());
 
-  for (const std::string candidates : {"descriptor", "both"}) {
+  for (const LoopCandidates candidates : {LoopCandidates::kDescriptor, LoopCandidates::kBoth}) {
     config.candidates = candidates;
     LoopCloser closer(config, oracle);
     guesses.clear();
     const auto attempts = closer.try_close(kfs, query);
-    ASSERT_EQ(attempts.size(), 1u) << candidates;
+    ASSERT_EQ(attempts.size(), 1u) << to_string(candidates);
     ASSERT_FALSE(guesses.empty());
     const Pose guess = guesses.front();
     const LoopEvent& ev = attempts.front().event;

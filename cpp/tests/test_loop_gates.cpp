@@ -6,9 +6,9 @@
 #include <cmath>
 #include <random>
 
-#include "legofn/loop_closure.hpp"
+#include "legofn/loop/closer.hpp"
 #include "legofn/registration/align.hpp"
-#include "legofn/voxel_grid.hpp"
+#include "legofn/util/voxel_grid.hpp"
 
 namespace legofn {
 namespace {
@@ -88,10 +88,9 @@ TEST(LoopGates, AcceptedLoopsCarryTheTrueRelativePoseWrongCandidatesAreRejected)
   // fn only: LeGO-LOAM's icp lands the "3 m along the row" case 4 m off with overlap 0.52,
   // just over the gate (measured); the gates are the same, the registration is not.
   {
-    const char* method = "fn";
     LoopConfig config;
-    config.method = method;
-    const registration::Method m = registration::method_from_string(method);
+    config.method = LoopMethod::kFn;
+    const registration::Method m = registration::Method::kFn;
     LoopCloser closer(config, [m](const PointCloud& s, const PointCloud& t,
                                   const registration::RegistrationOptions& o) {
       return registration::align(s, t, m, o);
@@ -111,12 +110,14 @@ TEST(LoopGates, AcceptedLoopsCarryTheTrueRelativePoseWrongCandidatesAreRejected)
         const Pose T_true = kfs[a.constraint->match_keyframe].T_world_lidar.inverse() * c.truth;
         const Pose error = T_true.inverse() * a.constraint->T_match_query;
         EXPECT_LT(error.translation().norm(), 0.3)
-            << method << ", " << c.name << ": accepted a wrong loop (" << a.event.reason << ")";
-        EXPECT_LT(Eigen::AngleAxisd(error.linear()).angle(), 0.03) << method << ", " << c.name;
+            << "fn"
+            << ", " << c.name << ": accepted a wrong loop (" << a.event.reason << ")";
+        EXPECT_LT(Eigen::AngleAxisd(error.linear()).angle(), 0.03) << "fn"
+                                                                   << ", " << c.name;
       }
     }
     // The close, correct cases are found; the gates did not simply reject everything.
-    EXPECT_GE(accepted, 2) << method;
+    EXPECT_GE(accepted, 2) << "fn";
   }
 }
 

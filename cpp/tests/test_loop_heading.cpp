@@ -6,7 +6,7 @@
 #include <cmath>
 #include <random>
 
-#include "legofn/loop_closure.hpp"
+#include "legofn/loop/closer.hpp"
 
 namespace legofn {
 namespace {

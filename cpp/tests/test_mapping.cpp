@@ -3,7 +3,7 @@
 #include <cmath>
 #include <random>
 
-#include "legofn/mapping.hpp"
+#include "legofn/mapping/mapping.hpp"
 
 namespace legofn {
 namespace {

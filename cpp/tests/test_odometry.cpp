@@ -1,8 +1,8 @@
 #include <gtest/gtest.h>
 
-#include "legofn/error.hpp"
-#include "legofn/frontend.hpp"
-#include "legofn/odometry.hpp"
+#include "legofn/core/error.hpp"
+#include "legofn/frontend/frontend.hpp"
+#include "legofn/odometry/odometry.hpp"
 #include "test_frontend_scene.hpp"
 
 using namespace legofn;

@@ -4,8 +4,8 @@
 #include <random>
 #include <vector>
 
-#include "legofn/error.hpp"
-#include "legofn/pose_graph.hpp"
+#include "legofn/backend/pose_graph.hpp"
+#include "legofn/core/error.hpp"
 
 namespace legofn {
 namespace {
@@ -89,7 +89,7 @@ TEST(PoseGraph, GncLossIgnoresOneFalseLoop) {
   // A false loop: node 25 "matches" node 5 with a 6 m error (similar-looking rows).
   const Pose T_false = truth[25].inverse() * truth[5] * make_pose(6.0, 0.0, 0.3);
 
-  auto solve_with = [&](const std::string& loss, bool with_false_loop = true) {
+  auto solve_with = [&](RobustLoss loss, bool with_false_loop = true) {
     PoseGraphConfig config = noisy_config();
     config.robust_loss = loss;
     PoseGraph graph = drifted_chain(truth, config);
@@ -98,9 +98,9 @@ TEST(PoseGraph, GncLossIgnoresOneFalseLoop) {
     EXPECT_TRUE(graph.optimize());
     return graph;
   };
-  const PoseGraph robust = solve_with("gnc");
-  const PoseGraph plain = solve_with("none");
-  const PoseGraph true_loop_only = solve_with("none", false);
+  const PoseGraph robust = solve_with(RobustLoss::kGnc);
+  const PoseGraph plain = solve_with(RobustLoss::kNone);
+  const PoseGraph true_loop_only = solve_with(RobustLoss::kNone, false);
   // With the false loop, the robust solution is the one without it; least squares is wrecked.
   EXPECT_LT(max_position_error(robust.poses(), true_loop_only.poses()), 0.02);
   EXPECT_GT(max_position_error(plain.poses(), truth),
@@ -143,7 +143,7 @@ TEST(PoseGraph, RejectsBadInput) {
   graph.add_node(Pose::Identity());
   EXPECT_THROW(graph.add_loop_edge(0, 1, Pose::Identity(), Mat6::Zero()), InvalidInput);
   PoseGraphConfig config;
-  config.robust_loss = "tukey-ish";
+  config.robust_loss = static_cast<RobustLoss>(42);
   EXPECT_THROW(PoseGraph{config}, InvalidInput);
 }
 

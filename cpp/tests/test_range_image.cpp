@@ -4,8 +4,8 @@
 #include <limits>
 #include <random>
 
-#include "legofn/error.hpp"
-#include "legofn/range_image.hpp"
+#include "legofn/core/error.hpp"
+#include "legofn/frontend/range_image.hpp"
 #include "test_frontend_scene.hpp"
 
 using namespace legofn;

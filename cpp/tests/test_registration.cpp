@@ -6,7 +6,7 @@
 #include <limits>
 #include <random>
 
-#include "legofn/error.hpp"
+#include "legofn/core/error.hpp"
 #include "legofn/registration/align.hpp"
 #include "legofn/registration/ndt_grid.hpp"
 

@@ -2,7 +2,7 @@
 // associations, as it does on a fixed point.
 #include <gtest/gtest.h>
 
-#include "legofn/registration/optimizer.hpp"
+#include "registration/optimizer.hpp"
 
 namespace legofn::registration::detail {
 namespace {

@@ -11,10 +11,10 @@
 #include <tuple>
 #include <vector>
 
-#include "legofn/kdtree.hpp"
 #include "legofn/registration/covariance.hpp"
 #include "legofn/registration/ndt_grid.hpp"
-#include "legofn/registration/optimizer.hpp"
+#include "legofn/util/kdtree.hpp"
+#include "registration/optimizer.hpp"
 
 namespace reg = legofn::registration;
 using legofn::KdTree;

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <random>
 
-#include "legofn/scan_context.hpp"
+#include "legofn/loop/scan_context.hpp"
 
 using legofn::PointCloud;
 using legofn::Vec3;

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "legofn/error.hpp"
+#include "legofn/core/error.hpp"
 #include "legofn/sim/height_field.hpp"
 #include "legofn/sim/raycast.hpp"
 

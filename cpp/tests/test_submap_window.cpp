@@ -5,9 +5,9 @@
 #include <algorithm>
 #include <random>
 
-#include "legofn/error.hpp"
-#include "legofn/submap_window.hpp"
-#include "legofn/voxel_grid.hpp"
+#include "legofn/core/error.hpp"
+#include "legofn/mapping/submap_window.hpp"
+#include "legofn/util/voxel_grid.hpp"
 
 namespace legofn {
 namespace {

@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "legofn/version.hpp"
+#include "legofn/core/version.hpp"
 
 TEST(Version, IsSemver) {
   const std::string v = legofn::version();

@@ -5,12 +5,12 @@
 #include <string>
 
 #include "bindings.hpp"
-#include "legofn/clustering.hpp"
-#include "legofn/error.hpp"
-#include "legofn/frontend.hpp"
-#include "legofn/ground_segmentation.hpp"
-#include "legofn/odometry.hpp"
-#include "legofn/range_image.hpp"
+#include "legofn/core/error.hpp"
+#include "legofn/frontend/clustering.hpp"
+#include "legofn/frontend/frontend.hpp"
+#include "legofn/frontend/ground_segmentation.hpp"
+#include "legofn/frontend/range_image.hpp"
+#include "legofn/odometry/odometry.hpp"
 
 namespace legofn::bindings {
 

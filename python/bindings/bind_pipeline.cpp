@@ -1,7 +1,7 @@
 #include <pybind11/stl.h>
 
 #include "bindings.hpp"
-#include "legofn/pipeline.hpp"
+#include "legofn/pipeline/pipeline.hpp"
 
 namespace legofn::bindings {
 namespace {
@@ -50,6 +50,7 @@ py::dict loop_to_dict(const LoopEvent& e) {
   d["T_match_query"] = Mat4(e.T_match_query.matrix());
   d["information"] = Mat6(e.information);
   d["accepted"] = e.accepted;
+  d["rule"] = to_string(e.rule);
   d["reason"] = e.reason;
   d["time_ms"] = e.time_ms;
   return d;
@@ -106,6 +107,7 @@ void bind_frontend_configs(py::module_& m) {
   py::class_<O>(m, "OdometryConfig")
       .def(py::init<>())
       .LEGOFN_FIELD(O, max_iterations)
+      .LEGOFN_FIELD(O, reassociate_every)
       .LEGOFN_FIELD(O, max_correspondence_distance_m)
       .LEGOFN_FIELD(O, max_row_gap)
       .LEGOFN_FIELD(O, max_ground_tilt_rad)
@@ -118,6 +120,27 @@ void bind_frontend_configs(py::module_& m) {
       .LEGOFN_FIELD(O, round_translation_m)
       .LEGOFN_FIELD(O, round_rotation_rad)
       .LEGOFN_FIELD(O, constant_velocity_prior);
+}
+
+// Enum values are named as in YAML (legofn.config reads and writes the names).
+void bind_config_enums(py::module_& m) {
+  py::enum_<LoopMethod>(m, "LoopMethod")
+      .value("none", LoopMethod::kNone)
+      .value("icp", LoopMethod::kIcp)
+      .value("plane_icp", LoopMethod::kPlaneIcp)
+      .value("gicp", LoopMethod::kGicp)
+      .value("faster_gicp", LoopMethod::kFasterGicp)
+      .value("ndt", LoopMethod::kNdt)
+      .value("fn", LoopMethod::kFn);
+  py::enum_<LoopCandidates>(m, "LoopCandidates")
+      .value("distance", LoopCandidates::kDistance)
+      .value("descriptor", LoopCandidates::kDescriptor)
+      .value("both", LoopCandidates::kBoth);
+  py::enum_<RobustLoss>(m, "RobustLoss")
+      .value("gnc", RobustLoss::kGnc)
+      .value("cauchy", RobustLoss::kCauchy)
+      .value("huber", RobustLoss::kHuber)
+      .value("none", RobustLoss::kNone);
 }
 
 void bind_backend_configs(py::module_& m) {
@@ -236,6 +259,7 @@ void bind_backend_configs(py::module_& m) {
 }  // namespace
 
 void bind_pipeline(py::module_& m) {
+  bind_config_enums(m);
   bind_frontend_configs(m);
   bind_backend_configs(m);
   py::class_<Pipeline>(m, "Pipeline")

@@ -2,7 +2,7 @@
 #include <vector>
 
 #include "bindings.hpp"
-#include "legofn/error.hpp"
+#include "legofn/core/error.hpp"
 #include "legofn/sim/raycast.hpp"
 
 namespace legofn::bindings {

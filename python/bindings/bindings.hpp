@@ -4,7 +4,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
-#include "legofn/types.hpp"
+#include "legofn/core/types.hpp"
 
 namespace legofn::bindings {
 

@@ -3,8 +3,8 @@
 #include <pybind11/pybind11.h>
 
 #include "bindings.hpp"
-#include "legofn/error.hpp"
-#include "legofn/version.hpp"
+#include "legofn/core/error.hpp"
+#include "legofn/core/version.hpp"
 
 namespace py = pybind11;
 

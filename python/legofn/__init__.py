@@ -1,6 +1,7 @@
 """LeGO-LOAM-FN: LiDAR SLAM for orchards (LeGO-LOAM + Faster_GICP/NDT loop closure)."""
 
 import os
+from importlib import metadata as _metadata
 
 from legofn.errors import InputError, LegofnError
 
@@ -9,7 +10,10 @@ from legofn.errors import InputError, LegofnError
 # threads ran 2.7x slower than 1 under load). Read once, when the core loads; set it to override.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-__version__ = "0.1.0"
+try:  # one source: CMakeLists.txt's project version, copied into the package metadata
+    __version__ = _metadata.version("lego-loam-fn")
+except _metadata.PackageNotFoundError:  # a source tree on sys.path without an install
+    __version__ = "0+unknown"
 
 __all__ = ["InputError", "LegofnError", "__version__"]
 

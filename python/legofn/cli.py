@@ -7,9 +7,10 @@ import argparse
 import importlib
 import sys
 
+from legofn import __version__
 from legofn.errors import LegofnError
 
-COMMANDS = ["run", "info", "demo", "simulate", "eval", "compare"]
+COMMANDS = ["run", "info", "demo", "simulate", "eval", "compare", "config"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -17,7 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="legofn",
         description="LeGO-LOAM-FN: LiDAR SLAM for orchards and other field sites.",
     )
-    parser.add_argument("--version", action="version", version="legofn 0.1.0")
+    parser.add_argument("--version", action="version", version=f"legofn {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         module = importlib.import_module(f"legofn.commands.{name}")

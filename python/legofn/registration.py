@@ -58,26 +58,32 @@ def _points(name: str, cloud: ArrayLike) -> np.ndarray:
 
 def _options(
     init: ArrayLike | None,
-    num_threads: int,
-    downsampling_resolution: float,
-    max_correspondence_distance: float,
-    max_iterations: int,
-    seed: int,
+    num_threads: int | None,
+    downsampling_resolution: float | None,
+    max_correspondence_distance: float | None,
+    max_iterations: int | None,
+    seed: int | None,
     method_options: dict[str, Any],
 ):
     from legofn import _core
 
+    # Arguments left at None keep the C++ defaults (RegistrationOptions), defined only there.
     o = _core.RegistrationOptions()
     if init is not None:
         T = np.asarray(init, dtype=np.float64)
         if T.shape != (4, 4) or not np.isfinite(T).all():
             raise RegistrationInputError(None, f"init must be a finite 4 x 4 matrix, got {T.shape}")
         o.T_target_source_guess = T
-    o.num_threads = int(num_threads)
-    o.downsampling_resolution_m = float(downsampling_resolution)
-    o.max_correspondence_distance_m = float(max_correspondence_distance)
-    o.max_iterations = int(max_iterations)
-    o.seed = int(seed)
+    if num_threads is not None:
+        o.num_threads = int(num_threads)
+    if downsampling_resolution is not None:
+        o.downsampling_resolution_m = float(downsampling_resolution)
+    if max_correspondence_distance is not None:
+        o.max_correspondence_distance_m = float(max_correspondence_distance)
+    if max_iterations is not None:
+        o.max_iterations = int(max_iterations)
+    if seed is not None:
+        o.seed = int(seed)
     faster, ndt, fn = o.faster_gicp, o.ndt, o.fn
     for key, value in method_options.items():
         if key in _FASTER_GICP_KEYS:
@@ -100,14 +106,17 @@ def align(
     target: ArrayLike,
     method: str = "fn",
     init: ArrayLike | None = None,
-    num_threads: int = 1,
-    downsampling_resolution: float = 0.25,
-    max_correspondence_distance: float = 1.0,
-    max_iterations: int = 64,
-    seed: int = 42,
+    num_threads: int | None = None,
+    downsampling_resolution: float | None = None,
+    max_correspondence_distance: float | None = None,
+    max_iterations: int | None = None,
+    seed: int | None = None,
     **method_options: Any,
 ) -> Result:
     """Registers source (N x 3, metres) onto target; `init` is the guess of T_target_source.
+
+    Options left at None take the C++ defaults (legofn::registration::RegistrationOptions:
+    1 thread, 0.25 m voxels, 1 m correspondences, 64 iterations, seed 42).
 
     `method` is one of METHODS. Method options go as keywords: sigma, sigma_d,
     min_kept_fraction (faster_gicp, fn); resolution_m, min_points_per_cell, outlier_ratio,

@@ -1,4 +1,4 @@
-#include <legofn/version.hpp>
+#include <legofn/core/version.hpp>
 
 #include <iostream>
 

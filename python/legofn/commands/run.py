@@ -23,13 +23,15 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "legofn run ../shared/data/kitti-raw-sfnd-seq --sensor hdl64 --out runs/kitti-raw",
     )
     p.add_argument("data", help="recording: folder of scans, KITTI sequence, .bag, .db3, .mcap")
-    p.add_argument("--sensor", default="auto", help="sensor preset name or YAML file (auto)")
+    p.add_argument(
+        "--sensor", help="sensor preset name or YAML file (default: the config's, else auto)"
+    )
     p.add_argument("--config", help="YAML file overriding the default configuration")
     p.add_argument("--out", help="run folder (default: runs/<data>-<time>)")
     p.add_argument("--gt", help="ground truth (KITTI or TUM poses) to evaluate against")
     p.add_argument("--start", type=int, default=0, help="first scan index")
     p.add_argument("--max-frames", type=int, help="process at most N scans")
-    p.add_argument("--loop", choices=LOOP_METHODS, default="fn", help="loop closure method")
+    p.add_argument("--loop", choices=LOOP_METHODS, help="loop closure method (default fn)")
     p.add_argument("--loop-candidates", choices=["distance", "descriptor", "both"])
     p.add_argument("--no-dynamic-removal", action="store_true", help="keep moving objects")
     p.add_argument("--topic", help="PointCloud2 topic in a bag (default: the only one)")
@@ -41,33 +43,29 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def build_config(args: argparse.Namespace) -> dict:
-    from legofn.pipeline import default_config, merge_config
+    """The one configuration path: C++ defaults < --config FILE < the flags actually given."""
+    from legofn.config import default_config, load_config, merge_config
 
     config = default_config()
-    if args.config:
-        import yaml
-
-        path = Path(args.config)
-        try:
-            override = yaml.safe_load(path.read_text()) or {}
-        except (OSError, yaml.YAMLError) as e:
-            raise InputError(path, f"cannot read config ({e})") from None
-        if not isinstance(override, dict):
-            raise InputError(path, "config must be a mapping of sections")
-        config = merge_config(config, override, source=str(path))
-    config.setdefault("loop", {})["method"] = args.loop
-    if args.loop_candidates:
-        config["loop"]["candidates"] = args.loop_candidates
-    if args.no_dynamic_removal:
-        config.setdefault("dynamic_removal", {})["enabled"] = False
-    return config
+    if getattr(args, "config", None):
+        config = merge_config(config, load_config(args.config), source=str(args.config))
+    flags: dict = {}
+    if getattr(args, "loop", None):
+        flags.setdefault("loop", {})["method"] = args.loop
+    if getattr(args, "loop_candidates", None):
+        flags.setdefault("loop", {})["candidates"] = args.loop_candidates
+    if getattr(args, "no_dynamic_removal", False):
+        flags.setdefault("dynamic_removal", {})["enabled"] = False
+    if getattr(args, "sensor", None):
+        flags["sensor"] = args.sensor
+    return merge_config(config, flags, source="command line")
 
 
 def resolve_sensor(name: str, dataset):
     from legofn.sensors import auto_preset, load_preset
 
     if name != "auto":
-        return load_preset(name), f"--sensor {name}"
+        return load_preset(name), f"sensor {name}"
     # auto_preset measures the beam table itself when no preset fits (the generic sensor).
     return auto_preset(dataset.sample_frames(3))
 
@@ -88,15 +86,15 @@ def main(args: argparse.Namespace) -> int:
         from legofn.eval import load_trajectory
 
         gt_traj = load_trajectory(args.gt)
-    sensor, reason = resolve_sensor(args.sensor, dataset)
-    out = Path(args.out or f"runs/{Path(args.data).stem}-{time.strftime('%Y%m%d-%H%M%S')}")
     config = build_config(args)
+    sensor, reason = resolve_sensor(str(config.get("sensor", "auto")), dataset)
+    out = Path(args.out or f"runs/{Path(args.data).stem}-{time.strftime('%Y%m%d-%H%M%S')}")
     config["sensor"] = sensor.name
     pipeline = Pipeline(config, sensor=sensor)
     if not args.quiet:
         print(
             f"legofn run: {len(dataset)} scans from {args.data} ({dataset.loader}); "
-            f"sensor {sensor.name} ({reason}); loop {args.loop}; out {out}",
+            f"sensor {sensor.name} ({reason}); loop {config['loop']['method']}; out {out}",
             file=sys.stderr,
         )
     opts = RunOptions(
@@ -134,7 +132,7 @@ def main(args: argparse.Namespace) -> int:
 def score_dynamic_removal(pipeline, dataset, labels_dir: Path) -> dict:
     """Precision and recall of the removed points against per-point labels (SemanticKITTI-style
     uint32 .label files, one per scan, named like the scans; the simulator writes them)."""
-    from legofn.pipeline import dynamic_removal_scores
+    from legofn.eval.dynamic import dynamic_removal_scores
 
     labels, scans = {}, {}
     for i in pipeline.keyframe_scans():

@@ -1,6 +1,6 @@
 """Trajectory evaluation: alignment, ATE / RPE / KITTI drift, association, ground truth files.
 
-Numbers agree with evo on the same inputs (tests/test_eval_evo.py), except that STD follows the
+Numbers agree with evo on the same inputs (tests/unit/test_eval_evo.py), except that STD follows the
 paper's eq. 11 (divides by d - 1).
 """
 

@@ -6,7 +6,7 @@ to its k nearest map points and the point's distance to that plane is taken. A b
 off by a few cm or a fraction of a degree) doubles surfaces, so the distances grow; a sharp one
 leaves them at the sensor noise plus the map's own sampling. Points without k map neighbours
 within max_radius_m (seen by no keyframe) are left out. The measure is relative: compare it
-with the same scans under perturbed or other poses (see tests/test_map_sharpness.py).
+with the same scans under perturbed or other poses (see tests/acceptance/test_map_sharpness.py).
 """
 
 from __future__ import annotations

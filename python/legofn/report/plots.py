@@ -81,8 +81,26 @@ def height_image(
     return height.reshape(shape[1], shape[0]), count.reshape(shape[1], shape[0]), extent, cell_m
 
 
+MAP_MARGIN_M = 20.0  # map shown beyond the trajectory: the rows beside it, not the far returns
+
+
+def map_crop(xyz_m: np.ndarray, est_xy_m: np.ndarray | None = None) -> np.ndarray:
+    """The map points worth showing: around the trajectory (MAP_MARGIN_M beyond it), and within
+    the 1-99 % range of the points on each axis. A 16-beam sensor's scattered far returns reach
+    150 m, which made a 60 m orchard a speck in a 300 m frame."""
+    lo, hi = np.percentile(xyz_m[:, :2], [1, 99], axis=0)
+    if est_xy_m is not None and len(est_xy_m):
+        lo = np.maximum(lo, est_xy_m.min(axis=0) - MAP_MARGIN_M)
+        hi = np.minimum(hi, est_xy_m.max(axis=0) + MAP_MARGIN_M)
+    inside = np.all((xyz_m[:, :2] >= lo) & (xyz_m[:, :2] <= hi), axis=1)
+    return xyz_m[inside] if inside.any() else xyz_m
+
+
 def map_figure(xyz_m: np.ndarray, est_xy_m: np.ndarray | None = None) -> Figure:
-    """The map from above as a height image, colours clipped to the 2-98 % height range."""
+    """The map from above as a height image, colours clipped to the 2-98 % height range,
+    cropped to where the map is (map_crop)."""
+    total = len(xyz_m)
+    xyz_m = map_crop(xyz_m, est_xy_m)
     height, _, extent, cell_m = height_image(xyz_m)
     finite = height[np.isfinite(height)]
     vmin, vmax = np.percentile(finite, [2, 98]) if len(finite) else (0.0, 1.0)
@@ -115,7 +133,7 @@ def map_figure(xyz_m: np.ndarray, est_xy_m: np.ndarray | None = None) -> Figure:
     ax.set(
         xlabel="x (m)",
         ylabel="y (m)",
-        title=f"Map from above ({len(xyz_m):,} points, {cell_m:.2f} m cells)",
+        title=f"Map from above ({len(xyz_m):,} of {total:,} points, {cell_m:.2f} m cells)",
     )
     fig.tight_layout()
     return fig

@@ -116,7 +116,7 @@ def _farm() -> Plan:
 SCENARIOS = {"demo": _demo, "scene1": _scene1, "scene2": _scene2, "scene3": _scene3, "farm": _farm}
 
 
-# Cut-down scenes for CI (issue 6): each keeps its full scene's block layout, driving style
+# Cut-down scenes for CI: each keeps its full scene's block layout, driving style
 # (speed, weave, stops, headland turns) and loops, with shorter rows so that a run of every
 # few sweeps is a couple of hundred scans.
 
@@ -134,7 +134,7 @@ def _scene3_short() -> Plan:
 def _farm_short() -> Plan:
     """The farm's character on two 14 m blocks: a north block reached from the south one by the
     west headland road, and back down the same road into the first aisle (loops in the road and
-    in the aisle). The farm's open 150 m field crossing is left out (see issue 6)."""
+    in the aisle). The farm's open 150 m field crossing is left out."""
     a = Block(4, 14.0, origin_xy=(0.0, 0.0))
     b = Block(4, 14.0, origin_xy=(0.0, 24.0), bend_m=1.0)
     ya = lambda k: (k - 0.5) * 4.5  # noqa: E731

@@ -2,9 +2,9 @@
 
 #include <string>
 
+#include "legofn/core/types.hpp"
 #include "legofn/registration/prepared_cloud.hpp"
 #include "legofn/registration/result.hpp"
-#include "legofn/types.hpp"
 
 namespace legofn::registration {
 

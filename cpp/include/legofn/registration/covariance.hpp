@@ -4,8 +4,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "legofn/kdtree.hpp"
-#include "legofn/types.hpp"
+#include "legofn/core/types.hpp"
+#include "legofn/util/kdtree.hpp"
 
 namespace legofn::registration {
 

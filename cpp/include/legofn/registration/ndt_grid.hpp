@@ -3,7 +3,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "legofn/types.hpp"
+#include "legofn/core/types.hpp"
 
 namespace legofn::registration {
 

@@ -3,10 +3,10 @@
 #include <memory>
 #include <vector>
 
-#include "legofn/kdtree.hpp"
+#include "legofn/core/types.hpp"
 #include "legofn/registration/covariance.hpp"
 #include "legofn/registration/result.hpp"
-#include "legofn/types.hpp"
+#include "legofn/util/kdtree.hpp"
 
 namespace legofn::registration {
 

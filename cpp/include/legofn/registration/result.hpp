@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <string>
 
-#include "legofn/types.hpp"
+#include "legofn/core/types.hpp"
 
 namespace legofn::registration {
 

@@ -1,7 +1,7 @@
 #pragma once
 
+#include "legofn/core/types.hpp"
 #include "legofn/sim/raycast.hpp"
-#include "legofn/types.hpp"
 
 namespace legofn::sim {
 

@@ -1,0 +1,102 @@
+#pragma once
+
+#include <vector>
+
+#include "legofn/core/sensor.hpp"
+#include "legofn/core/types.hpp"
+#include "legofn/frontend/features.hpp"
+#include "legofn/util/kdtree.hpp"
+
+namespace legofn {
+
+/// Paper step 2: moving objects (people, vehicles) are removed before a keyframe enters the map
+/// and the loop registration. A cluster is dynamic when both hold:
+///  - support: few of its points have a sub-map point within support_radius_m (KD-tree radius
+///    search, as the paper describes), i.e. nothing static was seen there before;
+///  - free space: many of its points lie where an earlier keyframe's beams passed through
+///    (that scan measured a longer range along the same ray, or, within no_return_max_range_m,
+///    no return at all in that pixel and its no_return_window_columns neighbours on each side),
+///    i.e. the space was empty then.
+/// Requiring both keeps newly seen static objects (no support, but never seen through). In an
+/// orchard the tree rows occlude most of a neighbouring aisle from any one viewpoint, so the
+/// free-space test looks through the range images of several earlier keyframes (a gap between
+/// trees seen from one of them is enough); one view alone found a third as many moving points.
+struct DynamicRemovalConfig {
+  bool enabled = true;
+  double support_radius_m = 0.3;
+  double max_support_ratio = 0.3;     ///< dynamic only if at most this share has support
+  double see_through_margin_m = 0.6;  ///< previous range must exceed ours by this much
+  double min_free_ratio = 0.5;        ///< dynamic only if at least this share was seen through
+  /// Free space: the full (de-skewed) scans of this many latest keyframes are looked through.
+  /// 10 (about 10 m of driving): a person beyond a tree row is seen through a gap by one of
+  /// them far more often (demo orchard, seed 2: recall 0.06 with 6, 0.41 with 10; seeds 0 and 1
+  /// unchanged), while the static share removed stays at 1e-4 (porous crowns seen through by
+  /// chance are kept by the support test and the no-return neighbourhood).
+  int free_space_keyframes = 10;
+  /// A beam with no return passed through: it is free space too. People in orchard aisles are
+  /// mostly hit by beams at or above the horizon, which behind them reach the sky, so a
+  /// longer-range return alone found a tenth of the moving points (simulated demo orchard).
+  /// A porous crown also lets single beams through, so the pixel's neighbours in the same row
+  /// must have no return or a longer one as well (speckle, not a gap); and only up to
+  /// no_return_max_range_m, where a surface returns reliably (dark targets drop out far away).
+  int no_return_window_columns = 1;
+  double no_return_max_range_m = 40.0;
+  int min_cluster_points = 10;  ///< smaller clusters are left to the segmentation
+  /// Pipeline use: the support sub-map is the loop clouds of this many latest keyframes.
+  int submap_keyframes = 10;
+  /// Edge/planar feature points this close to a removed point are removed with it.
+  double feature_radius_m = 0.3;
+};
+
+/// Minimum range per pixel of a spherical range image, for the free-space test.
+class RangeLookup {
+ public:
+  /// Returns outside [min_range_m, max_range_m] are ignored.
+  RangeLookup(const SensorModel& sensor, const PointCloud& points_lidar);
+  /// Measured range along the ray through p (LiDAR frame), or a negative value for no return.
+  double range_along(const Vec3& p) const;
+  /// Whether this scan's beams passed through p: the pixel's return is more than margin_m
+  /// beyond p, or (p within max_no_return_m) the pixel and window_columns columns on each side
+  /// have no return or one beyond p + margin_m. False outside the field of view.
+  bool seen_through(const Vec3& p, double margin_m, int window_columns,
+                    double max_no_return_m) const;
+
+ private:
+  bool pixel(const Vec3& p, int& row, int& col) const;
+  std::vector<double> angles_rad_;
+  int columns_ = 0;
+  std::vector<float> range_;  ///< rows x columns, -1 = no return
+};
+
+/// An earlier keyframe's scan, for the free-space test.
+struct PreviousView {
+  RangeLookup ranges;  ///< of the full scan in its own (de-skewed) LiDAR frame
+  Pose T_world_lidar;
+};
+
+class DynamicObjectFilter {
+ public:
+  DynamicObjectFilter(const SensorModel& sensor, const DynamicRemovalConfig& config);
+
+  /// Per-point "dynamic" flags for a clustered keyframe cloud (labels: 0 ground, > 0 cluster id,
+  /// ground is never dynamic). submap_world_tree indexes static map points in the world frame;
+  /// a point counts as seen through when any of the `previous` views saw through it.
+  std::vector<bool> find_dynamic(const PointCloud& points_lidar, const std::vector<int>& labels,
+                                 const Pose& T_world_lidar, const KdTree* submap_world_tree,
+                                 const std::vector<PreviousView>& previous) const;
+  const SensorModel& sensor() const { return sensor_; }
+
+ private:
+  SensorModel sensor_;
+  DynamicRemovalConfig config_;
+};
+
+/// The keyframe's features without the dynamic points: segmented points flagged in
+/// `dynamic_segmented` (one flag per features.segmented point) and the edge / planar feature
+/// points within feature_radius_m of one (the clouds a keyframe keeps; the odometry-only sharp
+/// and flat sets are left as they are). The removed segmented points go to `removed`.
+ScanFeatures remove_dynamic_points(const ScanFeatures& features,
+                                   const std::vector<bool>& dynamic_segmented,
+                                   double feature_radius_m, PointCloud& removed);
+
+}  // namespace legofn

@@ -1,0 +1,7 @@
+#include "legofn/core/version.hpp"
+
+namespace legofn {
+
+std::string version() { return LEGOFN_VERSION; }
+
+}  // namespace legofn

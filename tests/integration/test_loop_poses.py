@@ -1,0 +1,72 @@
+"""loops_poses.csv (the registered pose and factor sigmas of every loops.csv row) and
+benchmarks/loop_errors.py, which compares accepted loops with ground truth."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+from legofn.io import write_poses_kitti
+from legofn.runner import LOOP_FIELDS, write_loop_poses_csv, write_loops_csv
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _loop_errors():
+    spec = importlib.util.spec_from_file_location(
+        "loop_errors", ROOT / "benchmarks" / "loop_errors.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _pose(yaw: float, t) -> np.ndarray:
+    T = np.eye(4)
+    c, s = np.cos(yaw), np.sin(yaw)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:3, 3] = t
+    return T
+
+
+def test_loop_errors_recover_the_registration_error_written_to_loops_poses(tmp_path):
+    # Ground truth: 10 scans on a line; scan 9 revisits scan 1 (0.3 m away, turned 0.1 rad).
+    gt = np.stack([_pose(0.0, [float(i), 0.0, 0.0]) for i in range(10)])
+    gt[9] = _pose(0.1, [1.3, 0.0, 0.0])
+    rel = np.linalg.inv(gt[1]) @ gt[9]
+    # The registered loop is off by 0.05 m and 0.01 rad; a rejected one by 3 m.
+    off = _pose(0.01, [0.0, 0.05, 0.0])
+    info = np.diag([1e4, 1e4, 1e4, 400.0, 400.0, 400.0])  # sigmas 0.01 rad, 0.05 m
+    events = [
+        {"query": 9, "match": 1, "method": "fn", "fitness": 0.05, "inliers": 900,
+         "accepted": True, "reason": "ok, accepted", "time_ms": 40.0,
+         "T_match_query": rel @ off, "information": info},
+        {"query": 9, "match": 4, "method": "fn", "fitness": 0.4, "inliers": 100,
+         "accepted": False, "reason": "fitness", "time_ms": 30.0,
+         "T_match_query": _pose(0.0, [3.0, 0.0, 0.0]), "information": np.zeros((6, 6))},
+    ]  # fmt: skip
+    write_loops_csv(tmp_path / "loops.csv", events)
+    write_loop_poses_csv(tmp_path / "loops_poses.csv", events)
+    # loops.csv keeps the issue's header exactly; the poses go to the companion file.
+    with (tmp_path / "loops.csv").open() as f:
+        assert next(csv.reader(f)) == LOOP_FIELDS
+    # The optimised trajectory puts scan 9 exactly where the loop says.
+    est = gt.copy()
+    est[9] = gt[1] @ rel @ off
+    write_poses_kitti(tmp_path / "poses_kitti.txt", est)
+
+    le = _loop_errors()
+    rows = le.loop_errors(tmp_path, gt)
+    assert len(rows) == 1  # only the accepted loop
+    r = rows[0]
+    assert abs(r["reg_m"] - 0.05) < 1e-6
+    assert abs(r["reg_rad"] - 0.01) < 1e-6
+    assert abs(r["opt_m"] - 0.05) < 1e-6 and r["pull_m"] < 1e-6  # the graph enforced it
+    assert abs(r["sigma_m"] - 0.05) < 1e-6 and abs(r["sigma_rad"] - 0.01) < 1e-6
+    every = le.loop_errors(tmp_path, gt, every=True)
+    assert [e["accepted"] for e in every] == [True, False]
+    # Registered 3 m ahead of scan 4, truly 2.7 m behind it: 5.7 m off.
+    assert abs(every[1]["reg_m"] - 5.7) < 1e-6
+    assert "accepted" in le.report("run", rows)

@@ -1,0 +1,94 @@
+"""Dynamic-object removal scored against the simulator's per-point labels and moving boxes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from legofn.errors import InputError
+from legofn.eval.dynamic import dynamic_removal_scores
+from legofn.pipeline import Pipeline
+from legofn.sim import simulate
+
+FRAMES = 150  # 15 s of the demo orchard: people walk in the neighbouring aisles, a car drives by
+BOX_MARGIN_M = 0.2  # around each moving box: de-skew and pose errors
+GROUND_CLEARANCE_M = 0.3  # map points this close to a box's bottom are ground, not the object
+
+
+def _run(seq, dynamic_removal: bool) -> Pipeline:
+    p = Pipeline(
+        {"loop": {"method": "none"}, "dynamic_removal": {"enabled": dynamic_removal}},
+        sensor="rs16",
+    )
+    for i, scan in enumerate(seq.scans):
+        p.process(scan[:, :3], seq.times[i], time=seq.point_times[i])
+    return p
+
+
+@pytest.fixture(scope="module")
+def demo_run():
+    seq = simulate(scenario="demo", sensor="rs16", seed=0, frames=FRAMES)
+    return seq, _run(seq, True), _run(seq, False)
+
+
+def points_in_swept_boxes(points: np.ndarray, boxes_per_scan, scans) -> int:
+    """Map points (world = first scan frame) inside a moving object's box at one of the given
+    scans: the volume the objects swept while those scans were taken."""
+    inside = np.zeros(len(points), dtype=bool)
+    for i in scans:
+        for b in boxes_per_scan[i]:
+            T = np.asarray(b["T_ref_box"])
+            q = (points - T[:3, 3]) @ T[:3, :3]
+            half = 0.5 * np.asarray(b["size"])
+            inside |= np.all(np.abs(q) <= half + BOX_MARGIN_M, axis=1) & (
+                q[:, 2] > -half[2] + GROUND_CLEARANCE_M
+            )
+    return int(inside.sum())
+
+
+def test_removed_points_are_the_moving_people(demo_run):
+    seq, p, _ = demo_run
+    removed = p.removed_dynamic_points()
+    assert sum(len(pts) for _, pts in removed) == p.stats()["dynamic_points_removed"] > 0
+    assert {i for i, _ in removed} <= set(p.keyframe_scans())
+    scores = dynamic_removal_scores(p, seq.labels, seq.scans)
+    # Measured (150 frames; seeds 0 / 1 / 2): precision 0.81 / 0.81 / 0.75, recall 0.49 / 0.33 /
+    # 0.41, static share 8e-5 / 8e-5 / 1e-4 (before the no-return free-space test and 10 views:
+    # 0.93, 0.05, 2e-5 on seed 0; seeds 1 and 2 removed nearly nothing). Recall is still bounded
+    # by occlusion and segmentation: people beyond a tree row are seen through gaps, some only
+    # in clusters too small to be kept. Bounds: the lowest of the three seeds with a margin.
+    # Precision counts removed points near no labelled input point (de-skewed vs raw) as wrong,
+    # so it sits below 1 - static share.
+    assert scores["precision"] > 0.65, scores
+    assert scores["recall"] > 0.25, scores
+    assert scores["static_removed_share"] < 5e-4, scores
+    assert scores["removed_points"] == p.stats()["dynamic_points_removed"]
+    # Only keyframe scans are read: a dict of those gives the same scores.
+    kf = p.keyframe_scans()
+    subset = dynamic_removal_scores(
+        p, {i: seq.labels[i] for i in kf}, {i: seq.scans[i] for i in kf}
+    )
+    assert subset == scores
+
+
+def test_the_map_keeps_fewer_trails_of_people_and_vehicles(demo_run):
+    seq, with_removal, without = demo_run
+    kf = with_removal.keyframe_scans()
+    assert kf == without.keyframe_scans()
+    trail = points_in_swept_boxes(with_removal.map(), seq.boxes, kf)
+    trail_without = points_in_swept_boxes(without.map(), seq.boxes, kf)
+    assert trail_without > 20, "the scene has no moving objects in view"
+    # Measured (seeds 0 / 1 / 2): 52 of 333, 180 of 413, 47 of 341 points stay (before: 260 of
+    # 287 on seed 0); the bound holds on all three with a margin.
+    assert trail <= 0.5 * trail_without, (trail, trail_without)
+    # The static map is the same: removal only takes out what moved. Measured: 1.6 / 1.3 / 1.8 %
+    # fewer map voxels, the trails and the features within feature_radius_m of removed points.
+    assert len(with_removal.map()) >= 0.97 * len(without.map())
+
+
+def test_scores_check_their_input(demo_run):
+    seq, p, _ = demo_run
+    with pytest.raises(InputError, match="no points or labels"):
+        dynamic_removal_scores(p, {}, seq.scans)
+    bad = [np.zeros(3, dtype=np.uint32)] * len(seq.scans)
+    with pytest.raises(InputError, match="labels for"):
+        dynamic_removal_scores(p, bad, seq.scans)
