@@ -21,6 +21,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "legofn eval --gt 00.txt --est runs/00/poses_kitti.txt --align se3",
         description=textwrap.fill(
             "ATE after alignment (RMSE, mean, median, STD as the paper's eq. 11, max), "
+            "the Sim(3) scale and the length error per 100 m of path, "
             "RPE over 1/10/100 m, KITTI-style drift and path length. Poses are matched by "
             "timestamp when both files have them (TUM, GNSS), else by index (KITTI).",
             88,
@@ -76,6 +77,7 @@ def format_summary(s: dict) -> str:
         f"ground truth {s['gt_path_length_m']:.3f} m",
         f"ATE (m)        rmse {a['rmse']:.4f}  mean {a['mean']:.4f}  median {a['median']:.4f}  "
         f"std {a['std']:.4f}  max {a['max']:.4f}",
+        format_scale(s),
     ]
     for key, r in s["rpe"].items():
         if r is None:
@@ -97,3 +99,20 @@ def format_summary(s: dict) -> str:
             + f"  ({d['segments']} segments of {d['lengths_m'][0]:g}-{d['lengths_m'][-1]:g} m)"
         )
     return "\n".join(lines)
+
+
+def format_scale(s: dict) -> str:
+    """The scale line: Sim(3) scale of the estimate onto the ground truth (above 1: the
+    estimate is too small) and the signed path length error over the matched poses."""
+    parts = []
+    if s.get("sim3_scale") is not None:
+        parts.append(
+            f"Sim(3) scale {s['sim3_scale']:.5f} (ATE rmse after it {s['sim3_ate_rmse_m']:.4f} m)"
+        )
+    if s.get("length_error_m_per_100m") is not None:
+        parts.append(
+            f"length error {s['length_error_m_per_100m']:+.3f} m per 100 m "
+            f"({s['matched_path_length_m']:.3f} m for {s['matched_gt_path_length_m']:.3f} m "
+            "of ground truth, matched poses)"
+        )
+    return "scale          " + ("  ".join(parts) if parts else "undefined (no motion)")

@@ -117,6 +117,8 @@ def main(args: argparse.Namespace) -> int:
         try:
             evaluation = evaluate_run(out, gt)
             summary["ate"] = evaluation["ate"]
+            for key in ("sim3_scale", "length_error_m_per_100m"):  # beside the ATE
+                summary[key] = evaluation[key]
             summary["evaluation"] = evaluation
             write_summary(out, summary)
         except LegofnError as e:  # the run's results stay; only the evaluation is missing
@@ -195,6 +197,10 @@ def print_summary(summary: dict, out: Path, report: Path | None) -> None:
     )
     if "ate" in summary:
         line += f", ATE RMSE {summary['ate']['rmse']:.3f} m (STD {summary['ate']['std']:.3f} m)"
+    if summary.get("sim3_scale") is not None:
+        line += f", Sim(3) scale {summary['sim3_scale']:.4f}"
+    if summary.get("length_error_m_per_100m") is not None:
+        line += f", length error {summary['length_error_m_per_100m']:+.2f} m/100 m"
     print(line)
     print(f"results: {out}")
     if report:

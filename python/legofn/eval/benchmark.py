@@ -102,7 +102,8 @@ def benchmark_method(
 
 
 def add_accuracy(row: Row, out_dir: Path, gt_path: str | Path, align: str = "se3") -> Row:
-    """Fills the row's ATE RMSE and STD (eq. 10-11) from the run folder against gt_path."""
+    """Fills the row's ATE RMSE and STD (eq. 10-11), Sim(3) scale and length error from the run
+    folder against gt_path."""
     if row.status != "ok":
         return row
     try:
@@ -111,10 +112,13 @@ def add_accuracy(row: Row, out_dir: Path, gt_path: str | Path, align: str = "se3
         row.status = f"not evaluated: {e}"
         return row
     row.rmse_m, row.std_m = ate["rmse"], ate["std"]
+    row.scale, row.length_error_m_per_100m = ate["sim3_scale"], ate["length_error_m_per_100m"]
     record_path = out_dir / "compare.json"
     if record_path.is_file():
         record = json.loads(record_path.read_text())
-        record.update(rmse_m=row.rmse_m, std_m=row.std_m, gt_path=str(gt_path))
+        record.update(rmse_m=row.rmse_m, std_m=row.std_m, scale=row.scale,
+                      length_error_m_per_100m=row.length_error_m_per_100m,
+                      gt_path=str(gt_path))  # fmt: skip
         record_path.write_text(json.dumps(record, indent=2) + "\n")
     return row
 

@@ -6,8 +6,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from legofn.errors import InputError
+from legofn.eval.align import umeyama
 from legofn.eval.associate import DEFAULT_MAX_DIFF_S, match_trajectories
-from legofn.eval.metrics import AteResult, ate, body_rotation, kitti_drift, rpe
+from legofn.eval.metrics import AteResult, ate, body_rotation, error_stats, kitti_drift, rpe
 from legofn.eval.trajectory import Trajectory, cumulative_distance_m, path_length_m
 
 RPE_DELTAS_M = (1.0, 10.0, 100.0)
@@ -34,7 +36,8 @@ def evaluate(
     rpe_deltas_m: tuple[float, ...] = RPE_DELTAS_M,
     body_frames: bool = False,
 ) -> Evaluation:
-    """ATE after alignment, RPE per delta, KITTI drift and path lengths of gt vs est.
+    """ATE after alignment, RPE per delta, KITTI drift, path lengths of gt vs est, and the
+    estimate's scale error whatever the alignment (scale_summary).
 
     RPE and drift use the aligned estimate: invariant to an SE(3) alignment, and with Sim(3)
     they then measure the scale-corrected motion. body_frames=True first rotates the estimate's
@@ -62,8 +65,37 @@ def evaluate(
         "drift": kitti_drift(gt_m, aligned),
         "path_length_m": path_length_m(est.positions_m),
         "gt_path_length_m": path_length_m(gt.positions_m),
+        **scale_summary(gt_m, est_m),
     }
     return Evaluation(gt_m, aligned, result, summary)
+
+
+def scale_summary(gt: Trajectory, est: Trajectory) -> dict:
+    """How much too short or too long the estimate is, two ways, on matched poses.
+
+    sim3_scale: the scale of the Sim(3) alignment (Umeyama with scale) of the estimate onto the
+    ground truth; above 1 means the estimate is too small. sim3_ate_rmse_m: the ATE RMSE left
+    after that alignment. length_error_m_per_100m: the estimate's path length minus the ground
+    truth's per 100 m of ground-truth path, both over the matched poses only (so a faster ground
+    truth or unmatched ends do not count); negative means the estimate is short. None when the
+    ground truth does not move; the Sim(3) values are None when the estimate does not.
+    """
+    try:
+        S = umeyama(est.positions_m, gt.positions_m, with_scale=True)
+        sim3_errors = np.linalg.norm(S.apply(est.positions_m) - gt.positions_m, axis=1)
+        scale, sim3_rmse = S.scale, error_stats(sim3_errors)["rmse"]
+    except InputError:  # only reachable with align "none": the others need the same fit
+        scale, sim3_rmse = None, None
+    length_est = path_length_m(est.positions_m)
+    length_gt = path_length_m(gt.positions_m)
+    length_error = 100.0 * (length_est - length_gt) / length_gt if length_gt > 1e-9 else None
+    return {
+        "sim3_scale": scale,
+        "sim3_ate_rmse_m": sim3_rmse,
+        "length_error_m_per_100m": length_error,
+        "matched_path_length_m": length_est,
+        "matched_gt_path_length_m": length_gt,
+    }
 
 
 def _delta_key(delta_m: float) -> str:

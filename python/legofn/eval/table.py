@@ -1,5 +1,6 @@
 """The paper's Table 1 (path length, time, CPU occupancy, ATE RMSE and STD) for several methods,
-printed, and written as CSV and Markdown."""
+with the Sim(3) scale and the length error per 100 m beside it, printed, and written as CSV and
+Markdown."""
 
 from __future__ import annotations
 
@@ -23,11 +24,21 @@ COLUMNS = [
     ("cpu_percent", "CPU Occupancy (%)"),
     ("rmse_m", "RMSE (m)"),
     ("std_m", "STD (m)"),
+    ("scale", "Sim(3) Scale"),
+    ("length_error_m_per_100m", "Length Error (m/100 m)"),
     ("frames", "Frames"),
     ("scans_per_s", "Scans/s"),
     ("status", "Status"),
 ]
-DECIMALS = {"path_length_m": 3, "time_s": 3, "cpu_percent": 0, "rmse_m": 3, "std_m": 3}
+DECIMALS = {
+    "path_length_m": 3,
+    "time_s": 3,
+    "cpu_percent": 0,
+    "rmse_m": 3,
+    "std_m": 3,
+    "scale": 4,
+    "length_error_m_per_100m": 2,
+}
 
 
 @dataclass
@@ -39,6 +50,8 @@ class Row:
     cpu_percent: float | None = None  # CPU time / wall time, in % of one core
     rmse_m: float | None = None
     std_m: float | None = None  # the paper's eq. 11
+    scale: float | None = None  # Sim(3) scale of the estimate onto the ground truth
+    length_error_m_per_100m: float | None = None  # path length error, negative: too short
     frames: int | None = None
 
     @property

@@ -97,6 +97,13 @@ def _accuracy_tables(s: dict) -> str:
         [[s["align"], a["rmse"], a["mean"], a["median"], a["std"], a["max"], a["n"]]],
     )
     rows = []
+    scale = html.table(
+        ["Scale", "Sim(3) scale", "ATE RMSE after Sim(3) (m)", "length error (m per 100 m)",
+         "path (m)", "ground-truth path (m)"],
+        [["estimate onto ground truth", _fixed(s.get("sim3_scale"), "{:.5f}"),
+          s.get("sim3_ate_rmse_m"), _fixed(s.get("length_error_m_per_100m"), "{:+.3f}"),
+          s.get("matched_path_length_m"), s.get("matched_gt_path_length_m")]],
+    )  # fmt: skip
     for key, r in s["rpe"].items():
         if r is None:
             rows.append([key, None, None, None, "too short"])
@@ -113,7 +120,12 @@ def _accuracy_tables(s: dict) -> str:
             [[_lengths(d["lengths_m"]), d["t_err_pct"], d["r_err_deg_per_100m"], d["segments"]]],
         )
     )
-    return ate + rpe + drift
+    return ate + scale + rpe + drift
+
+
+def _fixed(value: float | None, pattern: str) -> str | None:
+    """A number with the digits it needs (a scale error of 0.3 % is in the fourth decimal)."""
+    return None if value is None else pattern.format(value)
 
 
 def _lengths(lengths_m: list[float]) -> str:
