@@ -21,7 +21,8 @@ SCANS = DATA / "kitti-raw-sfnd-seq"
 BUSY_S, IDLE_S = 0.3, 0.3
 
 FAKE_RUN = r'''
-"""Fake `legofn run`: writes ground truth with z wobble of amplitude A (per method)."""
+"""Fake `legofn run`: writes ground truth with z wobble of amplitude A (per method), or in
+mode "short" shrunk by 1 %%."""
 import json, sys, time
 method, out, gt_path, mode = sys.argv[1:5]
 amplitude = {"fn": 0.05, "icp": 0.2, "gicp": 0.1, "none": 0.3}[method]
@@ -38,7 +39,11 @@ rows = [line.split() for line in open(gt_path)]
 wobble = [1, -1, 2, -2]
 with open(out + "/poses_kitti.txt", "w") as f:
     for i, r in enumerate(rows):
-        r[11] = repr(float(r[11]) + amplitude * wobble[i %% 4])
+        if mode == "short":  # the ground truth 1 %% smaller, no wobble
+            for k in (3, 7, 11):
+                r[k] = repr(0.99 * float(r[k]))
+        else:
+            r[11] = repr(float(r[11]) + amplitude * wobble[i %% 4])
         f.write(" ".join(r) + "\n")
 json.dump({"method": method, "frames": len(rows)}, open(out + "/summary.json", "w"))
 '''
@@ -108,6 +113,32 @@ def test_compare_measures_each_method_and_writes_table_1(tmp_path, capsys, monke
     assert float(rows["fn"]["scans_per_s"]) == pytest.approx(200 / float(rows["fn"]["time_s"]))
     md = (out / "table.md").read_text()
     assert md.count("\n|") == 5 and "| RMSE (m) |" in md and "LeGO-LOAM (ICP loops)" in md
+
+
+def test_compare_gives_scale_and_length_error(tmp_path, capsys, monkeypatch):
+    gt = tmp_path / "gt.txt"
+    _circle_gt(gt)
+    monkeypatch.setattr(compare, "skip_reason", lambda m: None)
+    runner = _fake_runner(tmp_path, gt, {"fn": "short", "none": "fast"})
+    out = tmp_path / "cmp"
+    argv = [str(SCANS), "--methods", "fn,none", "--gt", str(gt), "--out", str(out), "--no-report"]
+    assert compare.main(_args(argv), command_for=runner) == 0
+    printed = capsys.readouterr().out
+    assert "Sim(3) Scale" in printed and "Length Error (m/100 m)" in printed
+    with (out / "table.csv").open() as f:
+        rows = {r["method"]: r for r in csv.DictReader(f)}
+    # 1 % short: enlarged by 1 / 0.99 to fit, 1 m short per 100 m
+    assert float(rows["fn"]["scale"]) == pytest.approx(1 / 0.99, abs=1e-6)
+    assert float(rows["fn"]["length_error_m_per_100m"]) == pytest.approx(-1.0, abs=1e-6)
+    assert f"{1 / 0.99:.4f}" in printed and "-1.00" in printed
+    # a wobble in z only: the scale is right, the wobble lengthens the path
+    assert float(rows["none"]["scale"]) == pytest.approx(1.0, abs=1e-3)
+    assert float(rows["none"]["length_error_m_per_100m"]) > 10.0
+    record = json.loads((out / "fn" / "compare.json").read_text())
+    assert record["scale"] == pytest.approx(1 / 0.99, abs=1e-6)
+    md = (out / "table.md").read_text()
+    assert "| Sim(3) Scale | Length Error (m/100 m) |" in md and f"| {1 / 0.99:.4f} |" in md
+    assert not (out / "report.html").exists()  # --no-report
 
 
 def test_compare_reports_failed_and_skipped_methods(tmp_path, capsys, monkeypatch):

@@ -39,6 +39,9 @@ def test_run_writes_the_whole_run_folder(sim_folder, tmp_path, capsys):
     assert summary["frames"] == 60 and summary["method"] == "icp"
     # 60 scans, 6 m of driving: odometry and mapping alone keep the error to centimetres.
     assert summary["ate"]["rmse"] < 0.15
+    # the scale error beside the ATE: the Sim(3) scale and the signed length error per 100 m
+    assert abs(summary["sim3_scale"] - 1.0) < 0.05 and "Sim(3) scale" in printed
+    assert summary["length_error_m_per_100m"] == summary["evaluation"]["length_error_m_per_100m"]
     assert summary["cpu_time_s"] > 0 and summary["peak_rss_mb"] > 0
     config = yaml.safe_load((out / "config.yaml").read_text())
     assert config["loop"]["method"] == "icp" and config["sensor"] == "rs16"

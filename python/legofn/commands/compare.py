@@ -8,7 +8,7 @@ import textwrap
 from pathlib import Path
 
 from legofn.commands import add_command
-from legofn.errors import InputError
+from legofn.errors import InputError, LegofnError
 from legofn.eval import ALIGNMENTS
 from legofn.eval.benchmark import OUR_METHODS, add_accuracy, benchmark_method
 from legofn.eval.table import Row, format_markdown, format_text, write_csv
@@ -27,8 +27,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
         description=textwrap.fill(
             "Runs each method in its own process (`legofn run --loop M`, peers through "
             "`python -m legofn.peers`), measures wall time and CPU time the same way for all, and "
-            "prints path length, time, CPU occupancy (% of one core), ATE RMSE and STD. Writes "
-            "table.csv and table.md into --out. Arguments after `--` go to every `legofn run`.",
+            "prints path length, time, CPU occupancy (% of one core), ATE RMSE and STD, the "
+            "Sim(3) scale and the length error per 100 m. Writes table.csv, table.md and "
+            "report.html (Table 1 and every method's trajectory, error over distance and loops) "
+            "into --out. Arguments after `--` go to every `legofn run`.",
             88,
         ),
     )
@@ -50,6 +52,9 @@ def _add_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", help="folder for the runs and tables (default runs/compare-<data>)")
     p.add_argument("--align", choices=ALIGNMENTS, default="se3", help="ATE alignment")
     p.add_argument("--reports", action="store_true", help="write an HTML report per method")
+    p.add_argument(
+        "--no-report", action="store_true", help="do not write the comparison's report.html"
+    )
 
 
 def split_run_args(args: argparse.Namespace) -> list[str]:
@@ -62,7 +67,7 @@ def split_run_args(args: argparse.Namespace) -> list[str]:
     options = argparse.ArgumentParser(add_help=False, prog="legofn compare")
     _add_options(options)
     options.set_defaults(
-        **{k: getattr(args, k) for k in ("methods", "gt", "out", "align", "reports")}
+        **{k: getattr(args, k) for k in ("methods", "gt", "out", "align", "reports", "no_report")}
     )
     _, unknown = options.parse_known_args(pre, namespace=args)
     return unknown + post
@@ -124,6 +129,14 @@ def main(args: argparse.Namespace, command_for=None) -> int:
     (out / "table.md").write_text(format_markdown(rows, title))
     print(format_text(rows))
     print(f"tables: {out / 'table.csv'}, {out / 'table.md'}")
+    if not args.no_report:
+        from legofn.report import write_comparison_report
+
+        try:  # the tables are written: a report that fails loses nothing
+            report = write_comparison_report(out, rows, gt, title, args.align)
+            print(f"report: {report}")
+        except LegofnError as e:
+            print(f"legofn compare: warning: no report: {e}", file=sys.stderr)
     return 1 if any(r.status.startswith("failed") for r in rows) else 0
 
 

@@ -156,3 +156,90 @@ def timing_figure(timing: dict[str, np.ndarray]) -> Figure:
     ax_line.grid(alpha=0.3)
     fig.tight_layout()
     return fig
+
+
+# Several methods in one figure (the comparison report). Red and grey stay for loops and truth.
+METHOD_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf")
+
+
+def method_color(index: int) -> str:
+    return METHOD_COLORS[index % len(METHOD_COLORS)]
+
+
+def methods_trajectory_figure(
+    tracks: list[tuple[str, np.ndarray]], gt_xy_m: np.ndarray | None
+) -> Figure:
+    """Every method's trajectory (label, (N, 2) x-y) from above in one view, over the truth."""
+    xy = np.concatenate([t for _, t in tracks] + ([gt_xy_m] if gt_xy_m is not None else []))
+    fig, ax = plt.subplots(figsize=_top_view_size(np.ptp(xy[:, 0]), np.ptp(xy[:, 1])), dpi=110)
+    if gt_xy_m is not None:
+        ax.plot(gt_xy_m[:, 0], gt_xy_m[:, 1], color=GT_COLOR, lw=2.2, ls="--", label="ground truth")
+    for k, (label, track) in enumerate(tracks):
+        ax.plot(track[:, 0], track[:, 1], color=method_color(k), lw=1.2, label=label)
+    ax.plot(*xy[0], "o", color="green", ms=6, label="start")
+    title = "Trajectories from above" + (", aligned to ground truth" if gt_xy_m is not None else "")
+    ax.set(xlabel="x (m)", ylabel="y (m)", title=title)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def methods_error_figure(curves: list[tuple[str, np.ndarray, np.ndarray]]) -> Figure:
+    """Every method's ATE per pose (label, distance along the truth, error) in one plot."""
+    fig, ax = plt.subplots(figsize=(9, 4), dpi=110)
+    for k, (label, distance_m, errors_m) in enumerate(curves):
+        rmse = float(np.sqrt(np.mean(errors_m**2)))
+        ax.plot(distance_m, errors_m, color=method_color(k), lw=1.2,
+                label=f"{label} (RMSE {rmse:.3f} m)")  # fmt: skip
+    ax.set(xlabel="distance travelled (m)", ylabel="ATE (m)", title="Error over distance")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def methods_loops_figure(
+    panels: list[tuple[str, np.ndarray, list[tuple[int, int]] | None, int]],
+    gt_xy_m: np.ndarray | None,
+) -> Figure:
+    """One panel per method (label, x-y, accepted (query, match) or None for a method without
+    loop closure, candidates tried): its trajectory with the accepted loop edges in red, all
+    panels at the same scale."""
+    xy = np.concatenate([p[1] for p in panels] + ([gt_xy_m] if gt_xy_m is not None else []))
+    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    pad = 0.05 * max(float((hi - lo).max()), 1.0)
+    lo, hi = lo - pad, hi + pad
+    aspect = (hi[1] - lo[1]) / (hi[0] - lo[0])  # height over width
+    # as many columns as keep a panel at least 2.5 in high (a long orchard row: one column)
+    cols = max([c for c in range(1, min(len(panels), 3) + 1) if 12.0 / c * aspect >= 2.5] or [1])
+    rows = -(-len(panels) // cols)
+    panel_w = 12.0 / cols
+    panel_h = float(np.clip(panel_w * aspect + 0.8, 2.4, 6.0))
+    fig, axes = plt.subplots(rows, cols, figsize=(12.0, panel_h * rows), dpi=100, squeeze=False)
+    for k, ax in enumerate(axes.flat):
+        if k >= len(panels):
+            ax.axis("off")
+            continue
+        label, track, loops, tried = panels[k]
+        if gt_xy_m is not None:
+            ax.plot(gt_xy_m[:, 0], gt_xy_m[:, 1], color=GT_COLOR, lw=1.0, ls="--", alpha=0.6)
+        ax.plot(track[:, 0], track[:, 1], color=method_color(k), lw=1.1)
+        valid = [(q, m) for q, m in loops or [] if 0 <= q < len(track) and 0 <= m < len(track)]
+        for q, m in valid:
+            ax.plot(*np.stack([track[q], track[m]]).T, color=LOOP_COLOR, lw=1.2)
+        if loops is None:
+            title = f"{label}\n(no loop list)"
+        else:
+            title = f"{label}\n{len(valid)} of {tried} loop candidates accepted"
+        ax.set_title(title, fontsize=9)
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_aspect("equal", adjustable="box")
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    fig.suptitle("Accepted loops (red) on each trajectory", fontsize=11)
+    fig.tight_layout()
+    return fig
