@@ -125,3 +125,22 @@ def test_sim3_alignment_matches_evo_freiburg():
     ours = evaluate(_tum(gt_path), _tum(est_path), align="sim3", rpe_deltas_m=()).summary
     assert ours["scale"] == pytest.approx(evo_scale, abs=1e-9)
     _assert_stats_match(ours["ate"], ape.get_all_statistics(), ref.num_poses)
+
+
+def test_sim3_scale_and_length_error_match_evo_kitti00(kitti_gt):
+    """The scale beside the SE(3) ATE is evo's `evo_ape kitti gt est -as` scale correction."""
+    from evo.core import metrics
+    from evo.tools import file_interface
+
+    ref = file_interface.read_kitti_poses_file(str(DATA / "KITTI_00_gt.txt"))
+    est = file_interface.read_kitti_poses_file(str(DATA / "KITTI_00_ORB.txt"))
+    length_error = 100.0 * (est.path_length - ref.path_length) / ref.path_length
+    _, _, evo_scale = est.align(ref, correct_scale=True)
+    ape = metrics.APE(metrics.PoseRelation.translation_part)
+    ape.process_data((ref, est))
+    ours = evaluate(kitti_gt, _kitti(DATA / "KITTI_00_ORB.txt"), align="se3").summary
+    assert ours["sim3_scale"] == pytest.approx(evo_scale, abs=1e-9)
+    assert ours["sim3_ate_rmse_m"] == pytest.approx(ape.get_statistic(metrics.StatisticsType.rmse),
+                                                    abs=TOL_M)  # fmt: skip
+    assert ours["length_error_m_per_100m"] == pytest.approx(length_error, abs=1e-6)
+    assert ours["sim3_scale"] > 1.0 > 1.0 + ours["length_error_m_per_100m"] / 100  # ORB is short
