@@ -110,6 +110,12 @@ def test_report_is_self_contained_with_all_plots(tmp_path):
         png = (tmp_path / "run" / f"{name}.png").read_bytes()
         assert png[:8] == b"\x89PNG\r\n\x1a\n" and png in images
     assert "ATE (m)" in page and "RPE" in page and "KITTI drift" in page
+    # the scale error beside the ATE, to the digits a 0.1 % error needs
+    from legofn.eval import evaluate_run
+
+    ev = evaluate_run(tmp_path / "run", gt)
+    assert "Sim(3) scale" in page and f"<td>{ev['sim3_scale']:.5f}</td>" in page
+    assert f"<td>{ev['length_error_m_per_100m']:+.3f}</td>" in page
     assert "2 of 3 candidates accepted" in page
 
 
