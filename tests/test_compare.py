@@ -131,9 +131,9 @@ def test_compare_gives_scale_and_length_error(tmp_path, capsys, monkeypatch):
     assert float(rows["fn"]["scale"]) == pytest.approx(1 / 0.99, abs=1e-6)
     assert float(rows["fn"]["length_error_m_per_100m"]) == pytest.approx(-1.0, abs=1e-6)
     assert f"{1 / 0.99:.4f}" in printed and "-1.00" in printed
-    # a wobble in z only: the scale is right, the wobble lengthens the path
+    # a z wobble of decimetres from pose to pose: the scale is right, the path longer
     assert float(rows["none"]["scale"]) == pytest.approx(1.0, abs=1e-3)
-    assert float(rows["none"]["length_error_m_per_100m"]) > 10.0
+    assert float(rows["none"]["length_error_m_per_100m"]) > 1.0
     record = json.loads((out / "fn" / "compare.json").read_text())
     assert record["scale"] == pytest.approx(1 / 0.99, abs=1e-6)
     md = (out / "table.md").read_text()

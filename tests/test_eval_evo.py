@@ -1,6 +1,7 @@
 """Our ATE/RPE agree with evo on evo's own test data: KITTI 00 against the result archives evo
 produced for ORB-SLAM2 and S-PTAM, and the TUM freiburg1_xyz pair against evo itself."""
 
+import copy
 import io
 import json
 import zipfile
@@ -9,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from legofn.eval import Trajectory, ate, error_stats, evaluate, load_trajectory, rpe_errors
+from legofn.eval.evaluate import length_sample_index
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "evo-trajectories"
 TOL_M = 1e-6
@@ -134,7 +136,11 @@ def test_sim3_scale_and_length_error_match_evo_kitti00(kitti_gt):
 
     ref = file_interface.read_kitti_poses_file(str(DATA / "KITTI_00_gt.txt"))
     est = file_interface.read_kitti_poses_file(str(DATA / "KITTI_00_ORB.txt"))
-    length_error = 100.0 * (est.path_length - ref.path_length) / ref.path_length
+    dense_error = 100.0 * (est.path_length - ref.path_length) / ref.path_length
+    ref_s, est_s = copy.deepcopy(ref), copy.deepcopy(est)
+    for path in (ref_s, est_s):  # the poses our length error runs through: one a metre
+        path.reduce_to_ids(length_sample_index(kitti_gt.positions_m, 1.0))
+    length_error = 100.0 * (est_s.path_length - ref_s.path_length) / ref_s.path_length
     _, _, evo_scale = est.align(ref, correct_scale=True)
     ape = metrics.APE(metrics.PoseRelation.translation_part)
     ape.process_data((ref, est))
@@ -143,4 +149,5 @@ def test_sim3_scale_and_length_error_match_evo_kitti00(kitti_gt):
     assert ours["sim3_ate_rmse_m"] == pytest.approx(ape.get_statistic(metrics.StatisticsType.rmse),
                                                     abs=TOL_M)  # fmt: skip
     assert ours["length_error_m_per_100m"] == pytest.approx(length_error, abs=1e-6)
+    assert ours["length_error_m_per_100m"] == pytest.approx(dense_error, abs=0.01)
     assert ours["sim3_scale"] > 1.0 > 1.0 + ours["length_error_m_per_100m"] / 100  # ORB is short

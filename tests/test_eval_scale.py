@@ -1,6 +1,7 @@
 """Scale in the evaluation: the Sim(3) scale and the length error per 100 m of a trajectory that
 is known to be too short, checked against evo on the same files."""
 
+import copy
 import json
 from pathlib import Path
 
@@ -8,6 +9,7 @@ import numpy as np
 import pytest
 from legofn.cli import main
 from legofn.eval import evaluate, load_trajectory
+from legofn.eval.evaluate import length_sample_index
 from legofn.io import write_poses_kitti
 
 SHRINK = 0.995  # the estimate is the ground truth 0.5 % smaller
@@ -19,7 +21,7 @@ def _yaw(a: float) -> np.ndarray:
 
 
 def figure_eight(n: int = 800) -> np.ndarray:
-    """(n, 4, 4) poses along a 30 x 12 m figure eight over bumpy ground (about 160 m)."""
+    """(n, 4, 4) poses along a 30 x 12 m figure eight over bumpy ground (about 165 m)."""
     a = np.linspace(0, 2 * np.pi, n)
     x, y = 30.0 * np.sin(a), 12.0 * np.sin(2 * a)
     z = 0.15 * np.sin(7 * a)
@@ -52,18 +54,30 @@ def _write_pair(tmp_path: Path, shrink: float, noise_m: float = 0.0) -> tuple[Pa
     return gt, est
 
 
-def _evo_scale_and_lengths(gt: Path, est: Path) -> tuple[float, float, float, dict]:
-    """evo's Sim(3) scale (as `evo_ape kitti gt est -as`), its path lengths, and its APE."""
+def _evo_scale_and_lengths(gt: Path, est: Path, sample: np.ndarray | None = None):
+    """evo's Sim(3) scale (as `evo_ape kitti gt est -as`), its APE, and its path lengths of the
+    estimate and the ground truth through every pose and through the poses `sample`."""
     from evo.core import metrics
     from evo.tools import file_interface
 
     ref = file_interface.read_kitti_poses_file(str(gt))
     traj = file_interface.read_kitti_poses_file(str(est))
-    length_ref, length_est = ref.path_length, traj.path_length
+    dense = (traj.path_length, ref.path_length)
+    sampled = None
+    if sample is not None:
+        ref_s, traj_s = copy.deepcopy(ref), copy.deepcopy(traj)
+        ref_s.reduce_to_ids(sample)
+        traj_s.reduce_to_ids(sample)
+        sampled = (traj_s.path_length, ref_s.path_length)
     _, _, scale = traj.align(ref, correct_scale=True)
     ape = metrics.APE(metrics.PoseRelation.translation_part)
     ape.process_data((ref, traj))
-    return scale, length_est, length_ref, ape.get_all_statistics()
+    return scale, ape.get_all_statistics(), dense, sampled
+
+
+def _per_100m(lengths: tuple[float, float]) -> float:
+    est_m, gt_m = lengths
+    return 100.0 * (est_m - gt_m) / gt_m
 
 
 def test_scale_of_a_shrunk_trajectory_matches_evo(tmp_path):
@@ -74,25 +88,30 @@ def test_scale_of_a_shrunk_trajectory_matches_evo(tmp_path):
     assert s["length_error_m_per_100m"] == pytest.approx(-0.5, abs=1e-6)
     assert s["sim3_ate_rmse_m"] < 1e-6  # nothing but the scale is wrong
     assert s["ate"]["rmse"] > 0.03 and s["scale"] == 1.0  # SE(3) cannot take the scale out
-    evo_scale, evo_est_m, evo_ref_m, _ = _evo_scale_and_lengths(gt, est)
+    sample = length_sample_index(load_trajectory(gt).positions_m, s["length_step_m"])
+    evo_scale, _, dense, sampled = _evo_scale_and_lengths(gt, est, sample)
     assert s["sim3_scale"] == pytest.approx(evo_scale, abs=1e-9)
-    assert s["matched_path_length_m"] == pytest.approx(evo_est_m, abs=1e-6)
-    assert s["matched_gt_path_length_m"] == pytest.approx(evo_ref_m, abs=1e-6)
-    assert s["matched_gt_path_length_m"] == pytest.approx(s["gt_path_length_m"])
+    assert (s["length_est_m"], s["length_gt_m"]) == pytest.approx(sampled, abs=1e-6)
+    assert _per_100m(dense) == pytest.approx(-0.5, abs=1e-6)
+    # one pose a metre of a 165 m figure eight: the chords lose little of the path
+    assert 0.999 * dense[1] < s["length_gt_m"] <= dense[1]
+    assert 140 < len(sample) < 170
 
 
 def test_scale_of_a_noisy_short_trajectory_matches_evo(tmp_path):
     gt, est = _write_pair(tmp_path, 0.993, noise_m=0.03)
     s = evaluate(load_trajectory(gt), load_trajectory(est), align="se3").summary
-    evo_scale, evo_est_m, evo_ref_m, evo_ape = _evo_scale_and_lengths(gt, est)
+    sample = length_sample_index(load_trajectory(gt).positions_m, s["length_step_m"])
+    evo_scale, evo_ape, dense, sampled = _evo_scale_and_lengths(gt, est, sample)
     assert s["sim3_scale"] == pytest.approx(evo_scale, abs=1e-9)
     assert s["sim3_scale"] == pytest.approx(1 / 0.993, abs=2e-4)  # noise barely moves it
     assert s["sim3_ate_rmse_m"] == pytest.approx(evo_ape["rmse"], abs=1e-6)
     assert s["sim3_ate_rmse_m"] < s["ate"]["rmse"]
-    expected = 100.0 * (evo_est_m - evo_ref_m) / evo_ref_m
-    assert s["length_error_m_per_100m"] == pytest.approx(expected, abs=1e-6)
-    # jitter lengthens a path: 3 cm of noise every 20 cm outweighs the 0.7 % shrink
-    assert s["length_error_m_per_100m"] > 0
+    assert s["length_error_m_per_100m"] == pytest.approx(_per_100m(sampled), abs=1e-6)
+    # the estimate is 0.7 % short; through every pose (20 cm apart) 3 cm of noise makes it
+    # look several % long, through one pose a metre it stays short
+    assert _per_100m(dense) > 2.0
+    assert s["length_error_m_per_100m"] == pytest.approx(-0.7, abs=0.15)
 
 
 def test_sim3_alignment_reports_the_same_scale(tmp_path):

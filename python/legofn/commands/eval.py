@@ -103,7 +103,7 @@ def format_summary(s: dict) -> str:
 
 def format_scale(s: dict) -> str:
     """The scale line: Sim(3) scale of the estimate onto the ground truth (above 1: the
-    estimate is too small) and the signed path length error over the matched poses."""
+    estimate is too small) and the signed path length error (one matched pose per metre)."""
     parts = []
     if s.get("sim3_scale") is not None:
         parts.append(
@@ -112,7 +112,7 @@ def format_scale(s: dict) -> str:
     if s.get("length_error_m_per_100m") is not None:
         parts.append(
             f"length error {s['length_error_m_per_100m']:+.3f} m per 100 m "
-            f"({s['matched_path_length_m']:.3f} m for {s['matched_gt_path_length_m']:.3f} m "
-            "of ground truth, matched poses)"
+            f"({s['length_est_m']:.3f} m for {s['length_gt_m']:.3f} m of ground truth, "
+            f"a matched pose every {s['length_step_m']:g} m)"
         )
     return "scale          " + ("  ".join(parts) if parts else "undefined (no motion)")

@@ -9,10 +9,19 @@ import numpy as np
 from legofn.errors import InputError
 from legofn.eval.align import umeyama
 from legofn.eval.associate import DEFAULT_MAX_DIFF_S, match_trajectories
-from legofn.eval.metrics import AteResult, ate, body_rotation, error_stats, kitti_drift, rpe
+from legofn.eval.metrics import (
+    AteResult,
+    ate,
+    body_rotation,
+    error_stats,
+    kitti_drift,
+    rpe,
+    segment_pairs,
+)
 from legofn.eval.trajectory import Trajectory, cumulative_distance_m, path_length_m
 
 RPE_DELTAS_M = (1.0, 10.0, 100.0)
+LENGTH_STEP_M = 1.0  # path lengths for the length error: one pose per metre of ground truth
 
 
 @dataclass(frozen=True)
@@ -70,15 +79,17 @@ def evaluate(
     return Evaluation(gt_m, aligned, result, summary)
 
 
-def scale_summary(gt: Trajectory, est: Trajectory) -> dict:
+def scale_summary(gt: Trajectory, est: Trajectory, step_m: float = LENGTH_STEP_M) -> dict:
     """How much too short or too long the estimate is, two ways, on matched poses.
 
     sim3_scale: the scale of the Sim(3) alignment (Umeyama with scale) of the estimate onto the
     ground truth; above 1 means the estimate is too small. sim3_ate_rmse_m: the ATE RMSE left
     after that alignment. length_error_m_per_100m: the estimate's path length minus the ground
-    truth's per 100 m of ground-truth path, both over the matched poses only (so a faster ground
-    truth or unmatched ends do not count); negative means the estimate is short. None when the
-    ground truth does not move; the Sim(3) values are None when the estimate does not.
+    truth's per 100 m of ground-truth path; negative means the estimate is short. Both lengths
+    run through the same matched poses, one per step_m of ground-truth path: through every pose
+    at 10 Hz, centimetres of jitter in either trajectory would add more length than a 0.3 %
+    scale error takes away. None when the ground truth does not move; the Sim(3) values are
+    None when the estimate does not.
     """
     try:
         S = umeyama(est.positions_m, gt.positions_m, with_scale=True)
@@ -86,16 +97,26 @@ def scale_summary(gt: Trajectory, est: Trajectory) -> dict:
         scale, sim3_rmse = S.scale, error_stats(sim3_errors)["rmse"]
     except InputError:  # only reachable with align "none": the others need the same fit
         scale, sim3_rmse = None, None
-    length_est = path_length_m(est.positions_m)
-    length_gt = path_length_m(gt.positions_m)
+    index = length_sample_index(gt.positions_m, step_m)
+    length_est = path_length_m(est.positions_m[index])
+    length_gt = path_length_m(gt.positions_m[index])
     length_error = 100.0 * (length_est - length_gt) / length_gt if length_gt > 1e-9 else None
     return {
         "sim3_scale": scale,
         "sim3_ate_rmse_m": sim3_rmse,
         "length_error_m_per_100m": length_error,
-        "matched_path_length_m": length_est,
-        "matched_gt_path_length_m": length_gt,
+        "length_step_m": step_m,
+        "length_est_m": length_est,
+        "length_gt_m": length_gt,
     }
+
+
+def length_sample_index(positions_m: np.ndarray, step_m: float) -> np.ndarray:
+    """Indices of the first pose and of each pose where the path since the previous one first
+    reaches step_m (the RPE segment rule), and of the last pose."""
+    pairs = segment_pairs(positions_m, step_m)
+    index = np.concatenate([[0], pairs[:, 1], [len(positions_m) - 1]])
+    return np.unique(index)
 
 
 def _delta_key(delta_m: float) -> str:

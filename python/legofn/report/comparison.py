@@ -23,7 +23,8 @@ TABLE_NOTE = (
     "ATE after {align}alignment; STD as the paper's eq. 11. Sim(3) scale: Umeyama alignment "
     "with scale of the estimate onto the ground truth (above 1: the estimate is too small). "
     "Length error: estimated minus ground-truth path length per 100 m of ground-truth path, "
-    "over the matched poses (negative: the estimate is short)."
+    "through the same matched poses, one per metre of ground truth (negative: the estimate is "
+    "short)."
 )
 
 

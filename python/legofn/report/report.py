@@ -99,10 +99,10 @@ def _accuracy_tables(s: dict) -> str:
     rows = []
     scale = html.table(
         ["Scale", "Sim(3) scale", "ATE RMSE after Sim(3) (m)", "length error (m per 100 m)",
-         "path (m)", "ground-truth path (m)"],
+         "path, 1 m steps (m)", "ground-truth path, 1 m steps (m)"],
         [["estimate onto ground truth", _fixed(s.get("sim3_scale"), "{:.5f}"),
           s.get("sim3_ate_rmse_m"), _fixed(s.get("length_error_m_per_100m"), "{:+.3f}"),
-          s.get("matched_path_length_m"), s.get("matched_gt_path_length_m")]],
+          s.get("length_est_m"), s.get("length_gt_m")]],
     )  # fmt: skip
     for key, r in s["rpe"].items():
         if r is None:
