@@ -213,8 +213,8 @@ def methods_loops_figure(
     pad = 0.05 * max(float((hi - lo).max()), 1.0)
     lo, hi = lo - pad, hi + pad
     aspect = (hi[1] - lo[1]) / (hi[0] - lo[0])  # height over width
-    # as many columns as keep a panel at least 2.5 in high (a long orchard row: one column)
-    cols = max([c for c in range(1, min(len(panels), 3) + 1) if 12.0 / c * aspect >= 2.5] or [1])
+    # as many columns as keep a panel at least 1.6 in high (a long orchard row: one column)
+    cols = max([c for c in range(1, min(len(panels), 3) + 1) if 12.0 / c * aspect >= 1.6] or [1])
     rows = -(-len(panels) // cols)
     panel_w = 12.0 / cols
     panel_h = float(np.clip(panel_w * aspect + 0.8, 2.4, 6.0))
@@ -228,8 +228,8 @@ def methods_loops_figure(
             ax.plot(gt_xy_m[:, 0], gt_xy_m[:, 1], color=GT_COLOR, lw=1.0, ls="--", alpha=0.6)
         ax.plot(track[:, 0], track[:, 1], color=method_color(k), lw=1.1)
         valid = [(q, m) for q, m in loops or [] if 0 <= q < len(track) and 0 <= m < len(track)]
-        for q, m in valid:
-            ax.plot(*np.stack([track[q], track[m]]).T, color=LOOP_COLOR, lw=1.2)
+        for q, m in valid:  # dots at both ends: a loop between close poses stays visible
+            ax.plot(*np.stack([track[q], track[m]]).T, "o-", color=LOOP_COLOR, lw=1.5, ms=3)
         if loops is None:
             title = f"{label}\n(no loop list)"
         else:
