@@ -50,6 +50,9 @@ def _add_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", help="folder for the runs and tables (default runs/compare-<data>)")
     p.add_argument("--align", choices=ALIGNMENTS, default="se3", help="ATE alignment")
     p.add_argument("--reports", action="store_true", help="write an HTML report per method")
+    p.add_argument("--ray", action="store_true",
+                   help="run our methods as Ray tasks (the cluster in RAY_ADDRESS, else a local "
+                   "Ray), as `legofn batch` does")  # fmt: skip
 
 
 def split_run_args(args: argparse.Namespace) -> list[str]:
@@ -91,6 +94,10 @@ def skip_reason(method: str) -> str | None:
 def main(args: argparse.Namespace, command_for=None) -> int:
     run_args = split_run_args(args)
     methods = parse_methods(args.methods)
+    if args.ray:
+        from legofn.batch.compare import compare_on_ray
+
+        return compare_on_ray(args, methods, run_args)
     data = str(args.data)
     if not Path(data).exists():
         raise InputError(data, "no such file or folder")

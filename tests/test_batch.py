@@ -1,0 +1,360 @@
+"""`legofn batch`: plan checking (one-line errors naming the plan and the key), and end to end on
+a two-node Ray cluster on 127.0.0.1 that the test starts and stops: the same poses, bit for
+bit, as serial `legofn run`, an error row for a corrupt recording while the others finish, and
+a second run of the plan that runs nothing again."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import secrets
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import pytest
+import yaml
+from legofn.batch import load_plan, tasks_for_plan
+from legofn.cli import main as cli_main
+from legofn.errors import InputError
+
+FRAMES = 45  # scans per simulated recording: small, but enough for the loop variants to run
+
+
+# ---------------------------------------------------------------- plan checking (no Ray) ----
+
+
+def _plan(tmp_path: Path, data) -> Path:
+    path = tmp_path / "plan.yaml"
+    path.write_text(data if isinstance(data, str) else yaml.safe_dump(data))
+    return path
+
+
+def _error(path: Path) -> str:
+    with pytest.raises(InputError) as e:
+        load_plan(path)
+    message = str(e.value)
+    assert "\n" not in message
+    assert message.startswith(f"{path}: ")
+    return message
+
+
+@pytest.fixture
+def folders(tmp_path):
+    for name in ("a", "b", "s-seed0", "s-seed1"):
+        (tmp_path / "data" / name).mkdir(parents=True)
+    (tmp_path / "data" / "gt.txt").write_text("")
+    return tmp_path / "data"
+
+
+@pytest.mark.parametrize(
+    ("plan", "key", "problem"),
+    [
+        ("recordings: [", "", "not valid YAML"),
+        ("", "", "empty plan"),
+        ("[1, 2]", "", "must be a mapping"),
+        ({"recordings": [{"path": "data/a"}], "variants": [{}], "runs": 3}, "runs", "unknown key"),
+        ({"variants": [{}]}, "recordings", "must be a non-empty list"),
+        ({"recordings": [{"path": "data/a"}]}, "variants", "must be a non-empty list"),
+        ({"recordings": [{"sensor": "rs16"}], "variants": [{}]}, "recordings[0].path", "missing"),
+        ({"recordings": ["data/nope"], "variants": [{}]}, "recordings[0].path", "no such file"),
+        ({"recordings": ["data/*.bag"], "variants": [{}]}, "recordings[0].path", "matches nothing"),
+        (
+            {"recordings": [{"path": "data/a", "colour": 1}], "variants": [{}]},
+            "recordings[0].colour",
+            "unknown key",
+        ),
+        (
+            {"recordings": [{"path": "data/a", "gt": "data/none.txt"}], "variants": [{}]},
+            "recordings[0].gt",
+            "no such file",
+        ),
+        (
+            {"recordings": [{"path": "data/a", "max_frames": 0}], "variants": [{}]},
+            "recordings[0].max_frames",
+            "integer >= 1",
+        ),
+        ({"recordings": ["data/a", "data/a"], "variants": [{}]}, "recordings[1]", "also"),
+        (
+            {"recordings": [{"path": "data/s-seed{seed}"}], "variants": [{}]},
+            "recordings[0].path",
+            "no seeds",
+        ),
+        (
+            {"recordings": [{"path": "data/a", "seeds": [1]}], "variants": [{}]},
+            "recordings[0].seeds",
+            "has no {seed}",
+        ),
+        (
+            {"recordings": [{"path": "data/s-seed{seed}", "seeds": [0, 7]}], "variants": [{}]},
+            "recordings[0].path",
+            "s-seed7",
+        ),
+        ({"recordings": ["data/a"], "variants": [{"loop": "ndt"}]}, "variants[0].loop", "'ndt'"),
+        (
+            {"recordings": ["data/a"], "variants": [{"loop": "fn"}, {"loop": "fn"}]},
+            "variants[1]",
+            "also",
+        ),
+        ({"recordings": ["data/a"], "variants": [{"name": "a/b"}]}, "variants[0].name", "folder"),
+        (
+            {"recordings": ["data/a"], "variants": [{"config": {"loop": {"radius": 3}}}]},
+            "variants[0].config",
+            "unknown config key 'loop.radius'",
+        ),
+        (
+            {"recordings": ["data/a"], "variants": [{"config": {"loop": {"time_gap_s": "x"}}}]},
+            "variants[0].config",
+            "must be float",
+        ),
+        (
+            {"recordings": ["data/a"], "variants": [{"loop_candidates": "all"}]},
+            "variants[0].loop_candidates",
+            "must be one of",
+        ),
+    ],
+)
+def test_plan_errors_name_the_plan_and_the_key(tmp_path, folders, plan, key, problem):
+    message = _error(_plan(tmp_path, plan))
+    rest = message.split(": ", 1)[1]
+    if key:
+        assert rest.startswith(f"{key}: "), message
+    assert problem in rest, message
+
+
+def test_plan_expands_globs_seeds_and_variants(tmp_path, folders):
+    plan = load_plan(
+        _plan(
+            tmp_path,
+            {
+                "recordings": [
+                    {"path": "data/[ab]", "sensor": "rs16", "gt": "data/gt.txt"},
+                    {"path": "data/s-seed{seed}", "seeds": [1, 0], "max_frames": 5},
+                ],
+                "variants": [
+                    {"loop": "fn"},
+                    {
+                        "name": "icp-wide",
+                        "loop": "icp",
+                        "config": {"loop": {"search_radius_m": 10}},
+                    },
+                ],
+                "max_frames": 20,
+            },
+        )
+    )
+    names = [(r.name, r.group, r.seed, r.max_frames) for r in plan.recordings]
+    assert names == [
+        ("a", "a", None, 20),
+        ("b", "b", None, 20),
+        ("s-seed1", "s-seed*", 1, 5),
+        ("s-seed0", "s-seed*", 0, 5),
+    ]
+    assert plan.recordings[0].gt == str((folders / "gt.txt").resolve())
+    assert [v.name for v in plan.variants] == ["fn", "icp-wide"]
+    tasks = tasks_for_plan(plan, tmp_path / "out")
+    assert len(tasks) == 8
+    assert tasks[1].out_dir == str((tmp_path / "out" / "a" / "icp-wide").resolve())
+    assert tasks[1].config == {"loop": {"search_radius_m": 10}}
+    # the hash follows what decides the result: the overrides and the run arguments
+    assert len({t.config_hash for t in tasks}) == 8
+    again = tasks_for_plan(load_plan(tmp_path / "plan.yaml"), tmp_path / "out")
+    assert [t.config_hash for t in again] == [t.config_hash for t in tasks]
+
+
+def test_batch_command_rejects_a_bad_plan_in_one_line(tmp_path, folders, capsys):
+    plan = _plan(tmp_path, {"recordings": ["data/a"], "variants": [{"loop": "ndt"}]})
+    assert cli_main(["batch", str(plan), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"legofn batch: error: {plan}: variants[0].loop: ")
+    assert "\n" not in err and not (tmp_path / "out").exists()
+
+
+# ------------------------------------------------------- two-node cluster on 127.0.0.1 ----
+
+RAY = Path(sys.executable).with_name("ray")
+# Ray turns 127.0.0.1 and localhost into the machine's outward address (so that other machines
+# can join); another loopback address it leaves alone. The head is on 127.0.0.2, the second node
+# finds 127.0.0.1 as its own address from there: every connection stays on the loopback range.
+HEAD_IP = "127.0.0.2"
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _ray_env() -> dict:
+    # Ray's token authentication: a token made for this cluster, given to its processes and to
+    # the batch driver through the environment (no file in the home folder).
+    return {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "RAY_AUTH_TOKEN": _TOKEN}
+
+
+_TOKEN = secrets.token_hex(32)
+
+
+def _ray(*args: str, timeout: float = 120) -> None:
+    result = subprocess.run(
+        [str(RAY), *args],
+        env=_ray_env(),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        stdin=subprocess.DEVNULL,
+    )
+    assert result.returncode == 0, f"ray {' '.join(args)}:\n{result.stdout}\n{result.stderr}"
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """Head and a second node, one CPU each, on the loopback; stopped whatever happens."""
+    pytest.importorskip("ray")
+    if not RAY.is_file():
+        pytest.skip(f"no ray command beside {sys.executable}")
+    port = _free_port()
+    temp = Path(tempfile.mkdtemp(prefix="rb", dir="/tmp"))  # short: Ray's socket paths
+    try:
+        _ray(
+            "start",
+            "--head",
+            f"--port={port}",
+            f"--node-ip-address={HEAD_IP}",
+            "--num-cpus=1",
+            "--include-dashboard=false",
+            "--disable-usage-stats",
+            f"--temp-dir={temp}",
+        )
+        _ray("start", f"--address={HEAD_IP}:{port}", "--num-cpus=1", "--disable-usage-stats")
+        yield f"{HEAD_IP}:{port}"
+    finally:
+        subprocess.run([str(RAY), "stop", "--force"], capture_output=True, timeout=120)
+        shutil.rmtree(temp, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def recordings(tmp_path_factory):
+    """Three small simulated recordings and a corrupt copy of one (a truncated scan)."""
+    root = tmp_path_factory.mktemp("rec")
+    for seed in range(3):
+        code = cli_main(
+            [
+                "simulate",
+                "--scenario",
+                "demo",
+                "--seed",
+                str(seed),
+                "--frames",
+                str(FRAMES),
+                "--out",
+                str(root / f"demo-seed{seed}"),
+            ]
+        )
+        assert code == 0
+    bad = root / "corrupt"
+    shutil.copytree(root / "demo-seed0", bad)
+    scan = sorted((bad / "velodyne").glob("*.bin"))[FRAMES // 2]
+    scan.write_bytes(scan.read_bytes()[:1001])  # not a whole number of points
+    return root
+
+
+def _batch(plan: Path, out: Path, address: str) -> tuple[int, list[dict]]:
+    cmd = [
+        sys.executable,
+        "-m",
+        "legofn",
+        "batch",
+        str(plan),
+        "--out",
+        str(out),
+        "--address",
+        address,
+        "--quiet",
+    ]
+    result = subprocess.run(
+        cmd, env=_ray_env(), capture_output=True, text=True, timeout=300, stdin=subprocess.DEVNULL
+    )
+    assert result.returncode in (0, 1), result.stderr[-3000:]
+    with (out / "table.csv").open() as f:
+        return result.returncode, list(csv.DictReader(f))
+
+
+def test_batch_on_two_nodes_matches_serial_runs_and_resumes(cluster, recordings, tmp_path):
+    plan = tmp_path / "plan.yaml"
+    plan.write_text(
+        yaml.safe_dump(
+            {
+                "recordings": [
+                    {
+                        "path": str(recordings / "demo-seed{seed}"),
+                        "seeds": [0, 1, 2],
+                        "sensor": "rs16",
+                    },
+                    {"path": str(recordings / "corrupt"), "sensor": "rs16"},
+                ],
+                "variants": [{"loop": "none"}, {"loop": "icp"}],
+                "report": False,
+            }
+        )
+    )
+    out = tmp_path / "out"
+    code, rows = _batch(plan, out, cluster)
+    assert code == 1  # one recording failed
+    by_run = {(r["recording"], r["variant"]): r for r in rows}
+    assert len(rows) == 8
+    for method in ("none", "icp"):
+        bad = by_run[("corrupt", method)]
+        assert bad["status"] == "failed"
+        assert ".bin" in bad["error"] and "multiple of 16" in bad["error"]
+    good = [r for r in rows if r["recording"] != "corrupt"]
+    assert all(r["status"] == "ok" and r["error"] == "" for r in good), good
+    assert all(int(r["frames"]) == FRAMES for r in good)
+    nodes = {
+        json.loads((Path(r["out_dir"]) / "summary.json").read_text())["batch_node"] for r in good
+    }
+    assert len(nodes) == 2, "the runs should spread over both nodes"
+
+    # serial `legofn run`, same arguments: the same poses, byte for byte
+    for r in good:
+        serial = tmp_path / "serial" / r["recording"] / r["variant"]
+        argv = [
+            "run",
+            str(recordings / r["recording"]),
+            "--sensor",
+            "rs16",
+            "--loop",
+            r["variant"],
+            "--out",
+            str(serial),
+            "--quiet",
+            "--no-report",
+        ]
+        assert cli_main(argv) == 0
+        for name in ("poses_kitti.txt", "poses_tum.txt"):
+            batch_bytes = (Path(r["out_dir"]) / name).read_bytes()
+            assert batch_bytes == (serial / name).read_bytes(), (r["out_dir"], name)
+
+    md = (out / "table.md").read_text()
+    assert "**Mean +- std over seeds**" in md and "demo-seed*" in md
+    index = (out / "index.html").read_text()
+    assert all(f'href="{r["recording"]}/{r["variant"]}"' in index for r in rows)
+
+    # the same plan again: every finished run is skipped, untouched; the corrupt one fails again
+    stamps = {
+        r["out_dir"]: (Path(r["out_dir"]) / "poses_kitti.txt").stat().st_mtime_ns for r in good
+    }
+    code, again = _batch(plan, out, cluster)
+    assert code == 1
+    statuses = {(r["recording"], r["variant"]): r["status"] for r in again}
+    assert [s for k, s in statuses.items() if k[0] != "corrupt"] == ["skipped"] * 6
+    assert statuses[("corrupt", "none")] == statuses[("corrupt", "icp")] == "failed"
+    for r in again:
+        if r["status"] == "skipped":
+            assert (Path(r["out_dir"]) / "poses_kitti.txt").stat().st_mtime_ns == stamps[
+                r["out_dir"]
+            ]
+            assert r["path_length_m"] == by_run[(r["recording"], r["variant"])]["path_length_m"]
