@@ -358,3 +358,79 @@ def test_batch_on_two_nodes_matches_serial_runs_and_resumes(cluster, recordings,
                 r["out_dir"]
             ]
             assert r["path_length_m"] == by_run[(r["recording"], r["variant"])]["path_length_m"]
+
+
+def _dies(marker_dir: Path, deaths: int):
+    """A task function that kills its worker process on its first `deaths` attempts."""
+
+    def run(task):
+        import os
+        from pathlib import Path
+
+        from legofn.batch.task import run_task
+
+        marker = Path(marker_dir) / f"{Path(task.out_dir).name}.attempts"
+        attempt = int(marker.read_text()) if marker.exists() else 0
+        marker.write_text(str(attempt + 1))
+        if attempt < deaths:
+            os._exit(1)
+        return run_task(task)
+
+    return run
+
+
+def test_a_dead_worker_is_retried_once(cluster, recordings, tmp_path, monkeypatch):
+    from legofn.batch.engine import run_tasks
+    from legofn.batch.plan import Recording, Variant
+    from legofn.batch.task import make_task
+
+    monkeypatch.setenv("RAY_AUTH_TOKEN", _TOKEN)
+    rec = Recording(
+        name="r", path=str(recordings / "demo-seed1"), group="r", sensor="rs16", max_frames=20
+    )
+    tasks = [
+        make_task(rec, Variant(name=name), tmp_path / name, report=False)
+        for name in ("once", "twice")
+    ]
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    (marks / "twice.attempts").write_text("-1")  # dies on its first two attempts
+    rows, interrupted = run_tasks(tasks, cluster, progress=False, task_fn=_dies(marks, 1))
+    assert not interrupted
+    once, twice = rows
+    assert once["status"] == "ok" and once["frames"] == 20
+    assert (marks / "once.attempts").read_text() == "2"
+    assert twice["status"] == "failed" and twice["error"].startswith("worker failed")
+    assert (marks / "twice.attempts").read_text() == "1"  # two attempts, no third
+
+
+def test_compare_ray_uses_the_batch_tasks(cluster, recordings, tmp_path):
+    out = tmp_path / "cmp"
+    cmd = [
+        sys.executable,
+        "-m",
+        "legofn",
+        "compare",
+        str(recordings / "demo-seed2"),
+        "--ray",
+        "--methods",
+        "none,icp,kiss-icp",
+        "--out",
+        str(out),
+        "--",
+        "--max-frames",
+        "25",
+        "--sensor",
+        "rs16",
+    ]
+    env = {**_ray_env(), "RAY_ADDRESS": cluster}
+    result = subprocess.run(
+        cmd, env=env, capture_output=True, text=True, timeout=300, stdin=subprocess.DEVNULL
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    with (out / "table.csv").open() as f:
+        rows = {r["method"]: r for r in csv.DictReader(f)}
+    assert rows["none"]["status"] == rows["icp"]["status"] == "ok"
+    assert rows["none"]["frames"] == "25" and float(rows["none"]["rmse_m"]) >= 0
+    assert rows["kiss-icp"]["status"] == "skipped"
+    assert len((out / "icp" / "poses_kitti.txt").read_text().splitlines()) == 25

@@ -111,9 +111,11 @@ def run_tasks(
     address: str | None = None,
     cpus_per_task: float = 1,
     progress: bool = True,
+    task_fn=run_task,
 ) -> tuple[list[dict], bool]:
-    """Runs the tasks not finished yet on Ray. Returns one row per task (in task order) and
-    whether the batch was interrupted (rows of runs that did not finish say so)."""
+    """Runs the tasks not finished yet on Ray (task_fn: what a worker calls with a Task).
+    Returns one row per task (in task order) and whether the batch was interrupted (rows of
+    runs that did not finish say so)."""
     rows: list[dict | None] = [None] * len(tasks)
     todo = []
     for i, task in enumerate(tasks):
@@ -125,7 +127,7 @@ def run_tasks(
     interrupted = False
     if todo:
         interrupted = _submit_and_collect(
-            tasks, todo, rows, address, cpus_per_task, progress, skipped=len(tasks) - len(todo)
+            tasks, todo, rows, address, cpus_per_task, progress, len(tasks) - len(todo), task_fn
         )
     for i, task in enumerate(tasks):
         if rows[i] is None:
@@ -133,7 +135,9 @@ def run_tasks(
     return [r for r in rows if r is not None], interrupted
 
 
-def _submit_and_collect(tasks, todo, rows, address, cpus_per_task, progress, skipped) -> bool:
+def _submit_and_collect(
+    tasks, todo, rows, address, cpus_per_task, progress, skipped, task_fn
+) -> bool:
     from tqdm import tqdm
 
     bar = None
@@ -144,7 +148,7 @@ def _submit_and_collect(tasks, todo, rows, address, cpus_per_task, progress, ski
         import ray
 
         _check_cpus(cpus_per_task)
-        remote = ray.remote(run_task).options(
+        remote = ray.remote(task_fn).options(
             num_cpus=cpus_per_task, max_retries=1, retry_exceptions=False, name="legofn-run"
         )
         pending = {remote.remote(tasks[i]): i for i in todo}
