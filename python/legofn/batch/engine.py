@@ -14,7 +14,7 @@ import secrets
 import sys
 from collections.abc import Sequence
 
-from legofn.batch.task import Task, finished_summary, row_from, run_task
+from legofn.batch.task import INTERRUPTED, Task, finished_summary, row_from, run_task
 from legofn.errors import InputError
 
 WAIT_S = 0.5  # how often the driver wakes up to notice Ctrl-C
@@ -131,7 +131,7 @@ def run_tasks(
         )
     for i, task in enumerate(tasks):
         if rows[i] is None:
-            rows[i] = row_from(task, None, "interrupted")
+            rows[i] = row_from(task, None, INTERRUPTED)
     return [r for r in rows if r is not None], interrupted
 
 

@@ -24,6 +24,7 @@ from legofn.batch.plan import Plan, Recording, Variant
 SUMMARY = "summary.json"
 OVERRIDE = "batch_config.yaml"  # the variant's config overrides, given to `run --config`
 LOG = "batch.log"  # what the run printed
+INTERRUPTED = "interrupted"
 
 
 @dataclass(frozen=True)
@@ -149,9 +150,9 @@ def run_task(task: Task) -> dict:
         try:
             code = _run_command(run_argv(task))
             if code != 0:
-                error = f"legofn run exited {code}"
+                error = INTERRUPTED if code == 130 else f"legofn run exited {code}"
         except KeyboardInterrupt:
-            error = "interrupted"
+            error = INTERRUPTED
         except SystemExit as e:  # argparse rejected an argument: its message is in the log
             error = f"legofn run: bad arguments (exit {e.code}): {_last_line(out / LOG)}"
         except Exception as e:  # noqa: BLE001 - any failure is this recording's row, not the batch's
@@ -183,7 +184,7 @@ def result_row(task: Task, error: str | None = None, skipped: bool = False) -> d
         except (OSError, ValueError) as e:
             error = f"no summary.json after the run ({e})"
     if summary is not None and summary.get("interrupted"):
-        error = "interrupted"
+        error = INTERRUPTED
     if summary is not None and error is None and not skipped:
         summary["config_hash"] = task.config_hash
         summary["batch_node"] = _node()
@@ -199,7 +200,7 @@ def row_from(task: Task, summary: dict | None, error: str | None, skipped: bool 
         "seed": task.seed,
         "method": _loop_of(task),
         "out_dir": task.out_dir,
-        "status": "failed" if error else ("skipped" if skipped else "ok"),
+        "status": _status(error, skipped),
         "error": error or "",
     }
     if summary:
@@ -217,6 +218,14 @@ def row_from(task: Task, summary: dict | None, error: str | None, skipped: bool 
     report = Path(task.out_dir) / "report.html"
     row["report"] = str(report) if summary and report.is_file() else ""
     return row
+
+
+def _status(error: str | None, skipped: bool) -> str:
+    if error == INTERRUPTED:
+        return "interrupted"
+    if error:
+        return "failed"
+    return "skipped" if skipped else "ok"
 
 
 def _node() -> str:

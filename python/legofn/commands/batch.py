@@ -76,13 +76,17 @@ def main(args: argparse.Namespace) -> int:
 
 
 def print_outcome(prog: str, rows: list[dict], paths: dict) -> None:
-    count = {s: sum(r["status"] == s for r in rows) for s in ("ok", "skipped", "failed")}
-    print(
+    statuses = ("ok", "skipped", "failed", "interrupted")
+    count = {s: sum(r["status"] == s for r in rows) for s in statuses}
+    line = (
         f"{prog}: {len(rows)} runs: {count['ok']} ran, {count['skipped']} already finished, "
         f"{count['failed']} failed"
     )
+    if count["interrupted"]:
+        line += f", {count['interrupted']} interrupted (not run or not finished)"
+    print(line)
     for r in rows:
-        if r["error"]:
+        if r["status"] == "failed":
             print(f"  {r['recording']}/{r['variant']}: {r['error']}")
     print(f"tables: {paths['csv']}, {paths['md']}")
     print(f"index:  {paths['html']}")
