@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import os
 import secrets
+import socket
 import sys
 from collections.abc import Sequence
 
@@ -18,6 +19,7 @@ from legofn.batch.task import INTERRUPTED, Task, finished_summary, row_from, run
 from legofn.errors import InputError
 
 WAIT_S = 0.5  # how often the driver wakes up to notice Ctrl-C
+PROBE_S = 10.0  # how long to wait for the cluster's address to answer
 
 
 def connect(address: str | None):
@@ -29,6 +31,8 @@ def connect(address: str | None):
     ray = import_ray()
     if ray.is_initialized():
         return False
+    if address and address != "auto":
+        _probe(address)
     quiet = {"logging_level": logging.WARNING, "log_to_driver": False}
     try:
         if address:
@@ -46,6 +50,22 @@ def connect(address: str | None):
         where = f"--address {address}" if address else "local Ray"
         raise InputError(None, f"{where}: cannot start or join Ray ({_one_line(e)})") from None
     return True
+
+
+def _probe(address: str) -> None:
+    """Fails at once when nothing listens at HOST:PORT (Ray itself would retry for minutes)."""
+    host, _, port = address.rpartition(":")
+    if not host or not port.isdigit():
+        raise InputError(None, f"--address {address}: expected HOST:PORT or auto")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=PROBE_S):
+            pass
+    except OSError as e:
+        raise InputError(
+            None,
+            f"--address {address}: no Ray cluster answers there ({e}); "
+            "start one with `ray start --head`",
+        ) from None
 
 
 _LOCAL_ENV = ("RAY_AUTH_TOKEN", "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER")
@@ -144,6 +164,10 @@ def _submit_and_collect(
     pending: dict = {}
     started = False
     try:
+        if not address and cpus_per_task > (os.cpu_count() or 1):
+            raise InputError(
+                None, f"--cpus-per-task {cpus_per_task:g}: this machine has {os.cpu_count()} cores"
+            )
         started = connect(address)
         import ray
 
