@@ -112,6 +112,16 @@ def folders(tmp_path):
             "must be float",
         ),
         (
+            {"recordings": ["data/a"], "variants": [{"peer": "cartographer"}]},
+            "variants[0].peer",
+            "unknown peer 'cartographer'",
+        ),
+        (
+            {"recordings": ["data/a"], "variants": [{"peer": "kiss-icp", "loop": "fn"}]},
+            "variants[0].loop",
+            "does not apply to a peer",
+        ),
+        (
             {"recordings": ["data/a"], "variants": [{"loop_candidates": "all"}]},
             "variants[0].loop_candidates",
             "must be one of",
@@ -432,5 +442,26 @@ def test_compare_ray_uses_the_batch_tasks(cluster, recordings, tmp_path):
         rows = {r["method"]: r for r in csv.DictReader(f)}
     assert rows["none"]["status"] == rows["icp"]["status"] == "ok"
     assert rows["none"]["frames"] == "25" and float(rows["none"]["rmse_m"]) >= 0
-    assert rows["kiss-icp"]["status"] == "skipped"
+    from legofn.peers import missing_reason
+
+    reason = missing_reason("kiss-icp")
+    if reason:  # as without --ray, a peer that is not installed is skipped with the reason
+        assert rows["kiss-icp"]["status"] == "skipped" and rows["kiss-icp"]["error"] == reason
+    else:
+        assert rows["kiss-icp"]["status"] == "ok" and rows["kiss-icp"]["frames"] == "25"
     assert len((out / "icp" / "poses_kitti.txt").read_text().splitlines()) == 25
+
+
+def test_a_peer_variant_runs_the_peer_or_names_what_is_missing(recordings, tmp_path):
+    from legofn.batch.plan import Recording, Variant
+    from legofn.batch.task import make_task, run_task
+    from legofn.peers import missing_reason
+
+    rec = Recording(name="r", path=str(recordings / "demo-seed0"), group="r", max_frames=15)
+    task = make_task(rec, Variant(name="kiss", peer="kiss-icp"), tmp_path / "kiss", report=False)
+    row = run_task(task)  # in this process: the task itself, without Ray
+    reason = missing_reason("kiss-icp")
+    if reason:
+        assert row["status"] == "failed" and row["error"] == reason
+    else:
+        assert row["status"] == "ok" and row["frames"] == 15 and row["rmse_m"] is not None

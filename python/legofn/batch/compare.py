@@ -1,5 +1,6 @@
 """`legofn compare DATA --methods ... --ray`: the comparison's runs as batch tasks on Ray, one
-recording x the loop methods, into the same OUT/<method>/ folders as without --ray."""
+recording x the methods (ours and the peers), into the same OUT/<method>/ folders as without
+--ray."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from pathlib import Path
 from legofn.batch.plan import LOOP_METHODS, Recording, Variant
 from legofn.batch.task import make_task, row_from
 from legofn.errors import InputError, LegofnError
+from legofn.peers import missing_reason
 
 
 def compare_on_ray(args: argparse.Namespace, methods: list[str], run_args: list[str]) -> int:
@@ -29,26 +31,21 @@ def compare_on_ray(args: argparse.Namespace, methods: list[str], run_args: list[
     out = Path(args.out or f"runs/compare-{data.stem}").resolve()
     name = data.resolve().name
     rec = Recording(name=name, path=str(data.resolve()), group=name, gt=gt)
-    ours = [m for m in methods if m in LOOP_METHODS]
-    tasks = [
-        make_task(
-            rec,
-            Variant(name=m, loop=m),
-            out / m,
-            report=args.reports,
-            extra_run_args=tuple(run_args),
-        )
-        for m in ours
-    ]
+    tasks, skipped = [], []
+    for m in methods:
+        peer = None if m in LOOP_METHODS else m
+        variant = Variant(name=m, loop="none" if peer else m, peer=peer)
+        task = make_task(rec, variant, out / m, report=args.reports, extra_run_args=tuple(run_args))
+        reason = missing_reason(peer) if peer else None
+        if reason:  # as without --ray: a peer that is not installed is skipped, not failed
+            skipped.append({**row_from(task, None, reason), "status": "skipped"})
+        else:
+            tasks.append(task)
     rows, interrupted = run_tasks(tasks, os.environ.get("RAY_ADDRESS") or None)
     if args.align != "se3":
         for task, row in zip(tasks, rows, strict=True):
             _realign(task, row, gt, args.align)
-    for m in methods:
-        if m not in LOOP_METHODS:  # peers run in their own process, see `legofn compare`
-            task = make_task(rec, Variant(name=m, loop="none"), out / m)
-            row = row_from(task, None, "peers run only without --ray")
-            rows.append({**row, "method": m, "status": "skipped"})
+    rows += skipped
     paths = write_results(rows, out, title=f"legofn compare {name}")
     print(paths["md"].read_text())
     print_outcome("legofn compare", rows, paths)

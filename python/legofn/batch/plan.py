@@ -9,6 +9,7 @@ anything runs. Every problem is an InputError naming the plan file and the key, 
     variants:
       - {loop: fn}
       - {name: icp-wide, loop: icp, config: {loop: {search_radius_m: 10}}}
+      - {peer: kiss-icp}                                             # legofn.peers
     max_frames: 200    # optional, for every run (a recording's own max_frames wins)
     report: true       # an HTML report per run (default true)
 
@@ -32,7 +33,8 @@ from legofn.errors import InputError
 LOOP_METHODS = ("fn", "icp", "gicp", "none")
 PLAN_KEYS = ("recordings", "variants", "seeds", "start", "max_frames", "report")
 RECORDING_KEYS = ("path", "name", "sensor", "gt", "topic", "format", "seeds", "start", "max_frames")
-VARIANT_KEYS = ("name", "loop", "config", "loop_candidates", "dynamic_removal")
+VARIANT_KEYS = ("name", "loop", "config", "loop_candidates", "dynamic_removal", "peer")
+OUR_KEYS = ("loop", "config", "loop_candidates", "dynamic_removal")  # not with a peer
 LOOP_CANDIDATES = ("distance", "descriptor", "both")
 SEED = "{seed}"
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]*$")
@@ -61,6 +63,7 @@ class Variant:
     config: dict = field(default_factory=dict)
     loop_candidates: str | None = None
     dynamic_removal: bool = True
+    peer: str | None = None  # another system (legofn.peers) instead of our pipeline
 
 
 @dataclass(frozen=True)
@@ -270,6 +273,8 @@ def _matches(check: _Checker, base: Path, text: str, key: str) -> list[Path]:
 
 
 def _parse_variant(check: _Checker, entry: Mapping, where: str) -> Variant:
+    if entry.get("peer") is not None:
+        return _parse_peer(check, entry, where)
     loop = entry.get("loop", "fn")
     if loop not in LOOP_METHODS:
         raise check.fail(
@@ -297,6 +302,19 @@ def _parse_variant(check: _Checker, entry: Mapping, where: str) -> Variant:
         loop_candidates=candidates,
         dynamic_removal=dynamic,
     )
+
+
+def _parse_peer(check: _Checker, entry: Mapping, where: str) -> Variant:
+    from legofn.peers import PEERS
+
+    peer = entry["peer"]
+    if peer not in PEERS:
+        raise check.fail(f"{where}.peer", f"unknown peer {peer!r} (choose from {', '.join(PEERS)})")
+    for key in OUR_KEYS:
+        if key in entry:
+            raise check.fail(f"{where}.{key}", f"does not apply to a peer ({peer})")
+    name = check.name(check.text(entry, "name", where) or peer, f"{where}.name")
+    return Variant(name=name, loop="none", peer=peer)
 
 
 def _check_config(check: _Checker, config: Mapping, key: str) -> None:

@@ -18,6 +18,8 @@ ALGORITHM_NAMES = {
     "icp": "LeGO-LOAM (ICP loops)",
     "gicp": "LeGO-LOAM (GICP loops)",
     "none": "LeGO-LOAM (no loops)",
+    "kiss-icp": "KISS-ICP",
+    "kiss-slam": "KISS-SLAM",
 }
 # (key, Table 1 title, decimals)
 METRICS = [

@@ -37,6 +37,7 @@ class Task:
     config: dict = field(default_factory=dict)
     group: str = ""
     seed: int | None = None
+    peer: str | None = None  # run this peer (legofn.peers) instead of `legofn run`
     config_hash: str = ""
 
 
@@ -84,6 +85,7 @@ def make_task(
         config=dict(var.config),
         group=rec.group,
         seed=rec.seed,
+        peer=var.peer,
     )
     return _with_hash(task)
 
@@ -107,6 +109,7 @@ def config_hash(task: Task) -> str:
         "run_args": task.run_args,
         "config": effective,
         "version": legofn.__version__,
+        "peer": task.peer,
     }
     text = json.dumps(key, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
@@ -148,7 +151,7 @@ def run_task(task: Task) -> dict:
         contextlib.redirect_stderr(log),
     ):
         try:
-            code = _run_command(run_argv(task))
+            code = _run_peer(task) if task.peer else _run_command(run_argv(task))
             if code != 0:
                 error = INTERRUPTED if code == 130 else f"legofn run exited {code}"
         except KeyboardInterrupt:
@@ -161,14 +164,48 @@ def run_task(task: Task) -> dict:
     return result_row(task, error=error)
 
 
-def _run_command(argv: list[str]) -> int:
+def _parse_run_args(argv: list[str]) -> argparse.Namespace:
     from legofn.commands import run
 
     parser = argparse.ArgumentParser(prog="legofn")
     sub = parser.add_subparsers(dest="command")
     run.add_parser(sub)
-    args = parser.parse_args(argv)
-    return int(run.main(args) or 0)
+    return parser.parse_args(argv)
+
+
+def _run_command(argv: list[str]) -> int:
+    from legofn.commands import run
+
+    return int(run.main(_parse_run_args(argv)) or 0)
+
+
+def _run_peer(task: Task) -> int:
+    """A peer over the recording, with the `run` arguments it understands, then its ATE
+    against the ground truth `legofn run` would use (the plan's gt, else the recording's)."""
+    from legofn.commands.run import ground_truth_for_run
+    from legofn.datasets import open_dataset
+    from legofn.errors import LegofnError
+    from legofn.eval import evaluate_run, load_trajectory
+    from legofn.peers import run_peer_on_dataset
+    from legofn.runner import write_summary
+
+    args = _parse_run_args(run_argv(task))
+    out = Path(task.out_dir)
+    gt_traj = load_trajectory(args.gt) if args.gt else None
+    summary = run_peer_on_dataset(
+        task.peer, args.data, out, args.start, args.max_frames, format=args.format, topic=args.topic
+    )
+    summary["interrupted"] = False
+    dataset = open_dataset(args.data, format=args.format, topic=args.topic)
+    gt = ground_truth_for_run(args, dataset, gt_traj, out, summary["frames"])
+    if gt:
+        try:
+            summary["ate"] = evaluate_run(out, gt)["ate"]
+        except LegofnError as e:  # the run stays; only its accuracy is missing
+            print(f"not evaluated: {e}")
+    write_summary(out, summary)
+    print(f"{task.peer}: {summary['frames']} scans in {summary['wall_time_s']:.1f} s")
+    return 0
 
 
 def result_row(task: Task, error: str | None = None, skipped: bool = False) -> dict:
@@ -240,6 +277,8 @@ def _node() -> str:
 
 
 def _loop_of(task: Task) -> str:
+    if task.peer:
+        return task.peer
     args = task.run_args
     return args[args.index("--loop") + 1] if "--loop" in args else "fn"
 
