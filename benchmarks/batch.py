@@ -9,9 +9,9 @@ local Ray that `legofn batch` starts without --address, against the same 6 runs 
 
 The cluster is started (`ray start --head` on 127.0.0.2 and a second `ray start --address`,
 which finds itself on 127.0.0.1) and stopped (`ray stop --force`) by the script. The batch time
-is that of the whole `legofn batch` command: joining or starting Ray, the runs, the tables. Both sides write no HTML report. The serial
-runs use the core's default threads (every core); a Ray task with one CPU gets
-OMP_NUM_THREADS=1 from Ray.
+is that of the whole `legofn batch` command: joining or starting Ray, the runs, the tables.
+Both sides write no HTML report. The serial runs use the core's default threads (every core); a
+Ray task with one CPU gets OMP_NUM_THREADS=1 from Ray.
 """
 
 from __future__ import annotations
@@ -137,8 +137,8 @@ def batch_cluster(recordings: list[Path], out: Path) -> float:
     head = [f"--port={port}", f"--node-ip-address={HEAD_IP}", "--include-dashboard=false"]
     common = ["--num-cpus=1", "--disable-usage-stats"]
     try:
-        ray("start", "--head", *head, *common, f"--temp-dir={temp}")
-        ray("start", f"--address={HEAD_IP}:{port}", *common)
+        ray("start", "--head", *head, *common, f"--temp-dir={temp / 'h'}")
+        ray("start", f"--address={HEAD_IP}:{port}", *common, f"--temp-dir={temp / 'n'}")
         return run_batch(plan, out, ["--address", f"{HEAD_IP}:{port}"])
     finally:
         subprocess.run([str(RAY), "stop", "--force"], capture_output=True, timeout=180)

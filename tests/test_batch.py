@@ -237,9 +237,15 @@ def cluster():
             "--num-cpus=1",
             "--include-dashboard=false",
             "--disable-usage-stats",
-            f"--temp-dir={temp}",
+            f"--temp-dir={temp / 'h'}",
         )
-        _ray("start", f"--address={HEAD_IP}:{port}", "--num-cpus=1", "--disable-usage-stats")
+        _ray(
+            "start",
+            f"--address={HEAD_IP}:{port}",
+            "--num-cpus=1",
+            "--disable-usage-stats",
+            f"--temp-dir={temp / 'n'}",
+        )
         yield f"{HEAD_IP}:{port}"
     finally:
         subprocess.run([str(RAY), "stop", "--force"], capture_output=True, timeout=120)

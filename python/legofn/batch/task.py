@@ -124,9 +124,7 @@ def finished_summary(task: Task) -> dict | None:
         return None
     if not isinstance(summary, dict) or summary.get("config_hash") != task.config_hash:
         return None
-    if summary.get("interrupted") or summary.get("batch_error"):
-        return None
-    return summary
+    return None if summary.get("interrupted") else summary
 
 
 def run_argv(task: Task) -> list[str]:
