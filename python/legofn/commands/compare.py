@@ -47,12 +47,12 @@ def _add_options(p: argparse.ArgumentParser) -> None:
         f"(default {DEFAULT_METHODS})",
     )
     p.add_argument("--gt", help="ground truth (default: the one `legofn run` finds in the data)")
+    p.add_argument("--ray", action="store_true",
+                   help="run the methods as Ray tasks, as `legofn batch` does (the cluster in "
+                   "RAY_ADDRESS, else a local Ray)")  # fmt: skip
     p.add_argument("--out", help="folder for the runs and tables (default runs/compare-<data>)")
     p.add_argument("--align", choices=ALIGNMENTS, default="se3", help="ATE alignment")
     p.add_argument("--reports", action="store_true", help="write an HTML report per method")
-    p.add_argument("--ray", action="store_true",
-                   help="run our methods as Ray tasks (the cluster in RAY_ADDRESS, else a local "
-                   "Ray), as `legofn batch` does")  # fmt: skip
 
 
 def split_run_args(args: argparse.Namespace) -> list[str]:
