@@ -48,7 +48,7 @@ class Recording:
     path: str
     group: str  # the plan entry's name, shared by its seeds (mean +- std over them)
     seed: int | None = None
-    sensor: str = "auto"
+    sensor: str | None = None  # None: as `legofn run` without --sensor
     gt: str | None = None
     topic: str | None = None
     format: str | None = None
@@ -213,13 +213,13 @@ def _expand_recording(check: _Checker, entry: Mapping, where: str, base: Path, d
     elif seeds:
         raise check.fail(f"{where}.seeds", f"given but the path has no {SEED}")
     common = {
-        "sensor": check.text(entry, "sensor", where) or "auto",
+        "sensor": check.text(entry, "sensor", where),
         "topic": check.text(entry, "topic", where),
         "format": check.text(entry, "format", where),
         "start": _first(check.integer(entry, "start", where, 0), defaults["start"]),
         "max_frames": _first(check.integer(entry, "max_frames", where, 1), defaults["max_frames"]),
     }
-    if common["sensor"] != "auto" and common["sensor"].endswith((".yaml", ".yml")):
+    if common["sensor"] and common["sensor"].endswith((".yaml", ".yml")):
         common["sensor"] = str(_absolute(base, common["sensor"]))
 
     for seed in seeds or [None]:
@@ -319,12 +319,21 @@ def _parse_peer(check: _Checker, entry: Mapping, where: str) -> Variant:
 
 def _check_config(check: _Checker, config: Mapping, key: str) -> None:
     """The overrides against the pipeline's schema (keys and types), as `legofn run --config`."""
-    from legofn.pipeline import default_config, merge_config
-
+    default_config, merge_config = config_api()
     try:
         merge_config(default_config(), config)
     except InputError as e:
         raise check.fail(key, e.problem) from None
+
+
+def config_api():
+    """The pipeline's configuration functions (default_config, merge_config), wherever this
+    version of the package keeps them."""
+    try:
+        from legofn.config import default_config, merge_config
+    except ImportError:  # kept in legofn.pipeline before legofn.config existed
+        from legofn.pipeline import default_config, merge_config
+    return default_config, merge_config
 
 
 def _plain(value: Any) -> Any:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import yaml
 
-from legofn.batch.plan import Plan, Recording, Variant
+from legofn.batch.plan import Plan, Recording, Variant, config_api
 
 SUMMARY = "summary.json"
 OVERRIDE = "batch_config.yaml"  # the variant's config overrides, given to `run --config`
@@ -58,7 +58,9 @@ def make_task(
     report: bool = True,
     extra_run_args: tuple[str, ...] = (),
 ) -> Task:
-    args = ["--loop", var.loop, "--sensor", rec.sensor, "--quiet"]
+    args = ["--loop", var.loop, "--quiet"]
+    if rec.sensor:
+        args += ["--sensor", rec.sensor]
     if rec.gt:
         args += ["--gt", rec.gt]
     if rec.topic:
@@ -101,8 +103,8 @@ def config_hash(task: Task) -> str:
     (the defaults with the variant's overrides, so a changed default is a new run) and the
     package version."""
     import legofn
-    from legofn.pipeline import default_config, merge_config
 
+    default_config, merge_config = config_api()
     effective = merge_config(default_config(), task.config) if task.config else default_config()
     key = {
         "data": task.data,
