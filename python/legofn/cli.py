@@ -10,7 +10,7 @@ import sys
 from legofn import __version__
 from legofn.errors import LegofnError
 
-COMMANDS = ["run", "info", "demo", "simulate", "eval", "compare", "config"]
+COMMANDS = ["run", "info", "demo", "simulate", "eval", "compare", "config", "batch"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -49,6 +49,9 @@ def _add_options(p: argparse.ArgumentParser) -> None:
         f"(default {DEFAULT_METHODS})",
     )
     p.add_argument("--gt", help="ground truth (default: the one `legofn run` finds in the data)")
+    p.add_argument("--ray", action="store_true",
+                   help="run the methods as Ray tasks, as `legofn batch` does (the cluster in "
+                   "RAY_ADDRESS, else a local Ray)")  # fmt: skip
     p.add_argument("--out", help="folder for the runs and tables (default runs/compare-<data>)")
     p.add_argument("--align", choices=ALIGNMENTS, default="se3", help="ATE alignment")
     p.add_argument("--reports", action="store_true", help="write an HTML report per method")
@@ -96,6 +99,10 @@ def skip_reason(method: str) -> str | None:
 def main(args: argparse.Namespace, command_for=None) -> int:
     run_args = split_run_args(args)
     methods = parse_methods(args.methods)
+    if args.ray:
+        from legofn.batch.compare import compare_on_ray
+
+        return compare_on_ray(args, methods, run_args)
     data = str(args.data)
     if not Path(data).exists():
         raise InputError(data, "no such file or folder")
