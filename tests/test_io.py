@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import struct
 
+import lzf  # python-neo-lzf, the codec pypcd4 uses for binary_compressed
 import numpy as np
 import pytest
 from legofn.errors import InputError
-from legofn.io import lzf, read_pcd, read_pcd_header, read_ply, read_points, write_pcd, write_ply
+from legofn.io import read_pcd, read_pcd_header, read_ply, read_points, write_pcd, write_ply
 
 
 def _cloud(n: int = 500, seed: int = 0) -> dict[str, np.ndarray]:
@@ -23,25 +24,41 @@ def _cloud(n: int = 500, seed: int = 0) -> dict[str, np.ndarray]:
     }
 
 
-def test_lzf_decodes_literals_and_overlapping_back_references():
+def _compressed_pcd(path, stream: bytes, unpacked: int) -> None:
+    """A binary_compressed PCD of one uint8 field whose LZF stream is given byte by byte."""
+    header = (
+        f"VERSION 0.7\nFIELDS b\nSIZE 1\nTYPE U\nCOUNT 1\nWIDTH {unpacked}\nHEIGHT 1\n"
+        f"POINTS {unpacked}\nDATA binary_compressed\n"
+    )
+    path.write_bytes(header.encode() + struct.pack("<II", len(stream), unpacked) + stream)
+
+
+def test_binary_compressed_decodes_literals_and_overlapping_back_references(tmp_path):
     stream = bytes([2]) + b"abc"  # literal run of 3
     stream += bytes([3 << 5, 2])  # length 3+2 from 3 bytes back: overlaps its own output
     stream += bytes([7 << 5, 10, 0])  # long reference: 7+10+2 bytes from 1 byte back
-    assert lzf.decompress(stream, 27) == b"abcabcab" + b"b" * 19
-    with pytest.raises(ValueError):
-        lzf.decompress(stream, 30)
-    with pytest.raises(ValueError):
-        lzf.decompress(bytes([3 << 5, 0]), 5)  # reference before the start
+    path = tmp_path / "lzf.pcd"
+    _compressed_pcd(path, stream, 27)
+    assert read_pcd(path)["b"].tobytes() == b"abcabcab" + b"b" * 19
+    _compressed_pcd(path, stream, 30)  # the size words promise more than the stream holds
+    with pytest.raises(InputError, match="corrupt binary_compressed"):
+        read_pcd(path)
+    _compressed_pcd(path, bytes([3 << 5, 0]), 5)  # reference before the start
+    with pytest.raises(InputError, match="corrupt binary_compressed"):
+        read_pcd(path)
 
 
-def test_lzf_round_trip_compresses_repetitive_data():
+def test_binary_compressed_round_trip_compresses_repetitive_data(tmp_path):
     rng = np.random.default_rng(1)
-    repetitive = np.repeat(rng.integers(0, 255, 300, dtype=np.uint8), 40).tobytes()
-    noise = rng.integers(0, 255, 5000, dtype=np.uint8).tobytes()
-    for data in (repetitive, noise, b"", b"a", repetitive + noise):
-        packed = lzf.compress(data)
-        assert lzf.decompress(packed, len(data)) == data
-    assert len(lzf.compress(repetitive)) < len(repetitive) / 5
+    repetitive = np.repeat(rng.integers(0, 255, 300, dtype=np.uint8), 40)
+    noise = rng.integers(0, 255, 5000, dtype=np.uint8)
+    path = tmp_path / "b.pcd"
+    for data in (repetitive, noise, noise[:0], noise[:1], np.concatenate([repetitive, noise])):
+        write_pcd(path, {"b": data}, data="binary_compressed")
+        np.testing.assert_array_equal(read_pcd(path)["b"], data)
+    write_pcd(path, {"b": repetitive}, data="binary_compressed")
+    assert read_pcd_header(path).data == "binary_compressed"
+    assert path.stat().st_size < len(repetitive) / 5  # header included
 
 
 @pytest.mark.parametrize("data", ["ascii", "binary", "binary_compressed"])
@@ -57,6 +74,18 @@ def test_pcd_round_trip_keeps_every_field_and_type(tmp_path, data):
         np.testing.assert_array_equal(back[name], values, err_msg=name)
     header = read_pcd_header(path)
     assert (header.points, header.data) == (500, data)
+
+
+def test_binary_compressed_stores_a_multi_count_field_point_by_point(tmp_path):
+    """PCL stores a COUNT 3 field's plane as x0 y0 z0 x1 y1 z1 ...; the file must match it."""
+    normal = np.repeat(np.arange(60, dtype="<f4").reshape(20, 3), 5, axis=0)  # compressible
+    path = tmp_path / "normals.pcd"
+    write_pcd(path, {"normal": normal}, data="binary_compressed")
+    raw = path.read_bytes()
+    body = raw[raw.index(b"DATA binary_compressed\n") + 23 :]
+    packed, unpacked = struct.unpack("<II", body[:8])
+    assert lzf.decompress(body[8 : 8 + packed], unpacked) == normal.tobytes()
+    np.testing.assert_array_equal(read_pcd(path)["normal"], normal)
 
 
 def test_pcd_reads_organized_cloud_with_padding_and_nan(tmp_path):
@@ -162,7 +191,7 @@ def test_pcd_binary_compressed_with_padding_fields(tmp_path, padding_stored):
     x = np.arange(6, dtype="<f4")
     rgb = np.arange(6, dtype="<u4") * 7
     soa = x.tobytes() + (np.zeros(6, "<f4").tobytes() if padding_stored else b"") + rgb.tobytes()
-    packed = lzf.compress(soa)
+    packed = lzf.compress(soa, 2 * len(soa))  # room to grow: 48 bytes with few repeats
     header = (
         "VERSION 0.7\nFIELDS x _ rgb\nSIZE 4 4 4\nTYPE F F U\nCOUNT 1 1 1\nWIDTH 6\nHEIGHT 1\n"
         "POINTS 6\nDATA binary_compressed\n"
