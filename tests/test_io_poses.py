@@ -5,13 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from legofn.errors import InputError
+from legofn.eval import ate
 from legofn.io import (
+    Trajectory,
     TrajectoryWriter,
     quaternion_to_rotation,
     read_poses,
     rotation_to_quaternion,
     write_poses_kitti,
     write_poses_tum,
+    write_trajectory,
 )
 
 
@@ -46,6 +49,25 @@ def test_kitti_and_tum_round_trip(tmp_path):
     np.testing.assert_allclose(kitti.poses, poses, rtol=1e-8, atol=1e-8)
     np.testing.assert_allclose(tum.poses, poses, atol=1e-7)
     np.testing.assert_allclose(tum.timestamps, stamps, atol=1e-6)
+
+
+def test_files_are_read_into_the_trajectory_the_evaluation_takes(tmp_path):
+    poses = _random_poses(30, seed=4)
+    stamps = 100.0 + np.arange(30) * 0.1
+    tum = Trajectory.from_matrices(poses, stamps)
+    write_trajectory(tmp_path / "t.txt", tum)  # stamped: TUM
+    write_trajectory(tmp_path / "k.txt", tum, "kitti")
+    back = read_poses(tmp_path / "t.txt")
+    assert isinstance(back, Trajectory) and back.format == "tum"
+    np.testing.assert_allclose(back.positions_m, poses[:, :3, 3], atol=1e-8)
+    np.testing.assert_allclose(back.timestamps, stamps, atol=1e-9)
+    kitti = read_poses(tmp_path / "k.txt")
+    assert (kitti.format, kitti.stamps_s) == ("kitti", None)
+    assert ate(kitti, back).stats["rmse"] < 1e-6  # the same poses, handed straight to eval
+    write_trajectory(tmp_path / "k2.txt", kitti)  # written back in the format it came in
+    np.testing.assert_allclose(read_poses(tmp_path / "k2.txt").poses, kitti.poses, atol=1e-8)
+    with pytest.raises(ValueError, match="needs stamps"):
+        write_trajectory(tmp_path / "x.txt", kitti, "tum")
 
 
 def test_comma_separated_and_comment_lines(tmp_path):

@@ -129,8 +129,8 @@ def run_peer_on_dataset(
     if reason:
         raise PeerUnavailable(reason)
     from legofn.datasets import open_dataset
-    from legofn.eval.trajectory import path_length_m
     from legofn.io import write_poses_kitti, write_poses_tum
+    from legofn.trajectory import path_length_m
 
     dataset = open_dataset(data, **{k: v for k, v in open_args.items() if v is not None})
     stop = len(dataset) if max_frames is None else min(len(dataset), start + max_frames)

@@ -169,9 +169,7 @@ def ground_truth_for_run(args, dataset, gt_traj, out: Path, frames: int) -> Path
                     f"{len(gt_traj.positions_m)} poses for {len(dataset)} scans: "
                     "KITTI poses are matched by index",
                 )
-        poses = np.tile(np.eye(4), (len(gt_traj.positions_m), 1, 1))
-        poses[:, :3, :3] = gt_traj.rotations
-        poses[:, :3, 3] = gt_traj.positions_m
+        poses = gt_traj.poses
     elif dataset.gt_poses is not None:
         poses = dataset.gt_poses
     if poses is None or frames == 0:

@@ -9,7 +9,8 @@ import numpy as np
 
 from legofn.datasets.folder import ScanFolder
 from legofn.errors import InputError
-from legofn.io import quaternion_to_rotation, read_points
+from legofn.geometry import quaternion_to_rotation
+from legofn.io import read_points
 
 AV2_POSES = "city_SE3_egovehicle.feather"
 _MATCH_TOLERANCE_NS = 1_000_000

@@ -22,7 +22,7 @@ from legofn.eval.metrics import (
     segment_pairs,
 )
 from legofn.eval.run import evaluate_run, evaluate_run_full, load_run_estimate
-from legofn.eval.trajectory import Trajectory, cumulative_distance_m, path_length_m
+from legofn.trajectory import Trajectory, cumulative_distance_m, path_length_m
 
 __all__ = [
     "ALIGNMENTS",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from legofn.errors import InputError
-from legofn.eval.trajectory import Trajectory
+from legofn.trajectory import Trajectory
 
 DEFAULT_MAX_DIFF_S = 0.01  # evo's default, TUM RGB-D's associate.py uses 0.02
 

@@ -16,7 +16,7 @@ from pathlib import Path
 from legofn.errors import LegofnError
 from legofn.eval.run import evaluate_run, load_run_estimate
 from legofn.eval.table import Row
-from legofn.eval.trajectory import path_length_m
+from legofn.trajectory import path_length_m
 
 OUR_METHODS = ("fn", "icp", "gicp", "none")
 # arguments of `legofn run` that a peer understands too (each takes one value)

@@ -8,7 +8,8 @@ import numpy as np
 
 from legofn.eval.associate import DEFAULT_MAX_DIFF_S, match_trajectories
 from legofn.eval.metrics import AteResult, ate, body_rotation, kitti_drift, rpe
-from legofn.eval.trajectory import Trajectory, cumulative_distance_m, path_length_m
+from legofn.geometry import rotation_angle_rad
+from legofn.trajectory import Trajectory, cumulative_distance_m, path_length_m
 
 RPE_DELTAS_M = (1.0, 10.0, 100.0)
 
@@ -48,7 +49,7 @@ def evaluate(
     if body_frames and aligned.has_orientation and gt_m.has_orientation:
         R_x = body_rotation(gt_m, aligned)
         aligned = Trajectory(aligned.positions_m, aligned.rotations @ R_x, aligned.stamps_s)
-        body_deg = float(np.degrees(np.arccos(np.clip((np.trace(R_x) - 1) / 2, -1, 1))))
+        body_deg = float(np.degrees(rotation_angle_rad(R_x)))
     summary = {
         "align": align,
         "scale": result.alignment.scale,

@@ -12,7 +12,7 @@ import numpy as np
 from legofn.errors import InputError
 from legofn.eval.gnss import read_position_file
 from legofn.eval.gnss_bag import is_bag, read_navsatfix
-from legofn.eval.trajectory import Trajectory, path_length_m
+from legofn.trajectory import Trajectory, path_length_m
 
 FORMATS = ("kitti", "tum", "xyz", "lla")
 
@@ -41,8 +41,7 @@ def load_trajectory(
         return read_position_file(path, geodetic=format == "lla")
     from legofn.io import read_poses
 
-    poses = read_poses(path, format)
-    traj = Trajectory.from_matrices(poses.poses, poses.timestamps)
+    traj = read_poses(path, format)
     return traj.position_only() if positions_only or _orientation_is_filler(traj) else traj
 
 

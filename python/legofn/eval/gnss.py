@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from legofn.errors import InputError
-from legofn.eval.trajectory import Trajectory
+from legofn.trajectory import Trajectory
 
 WGS84_A_M = 6378137.0
 WGS84_F = 1.0 / 298.257223563

@@ -8,7 +8,7 @@ import numpy as np
 
 from legofn.errors import InputError
 from legofn.eval.gnss import geodetic_to_enu
-from legofn.eval.trajectory import Trajectory
+from legofn.trajectory import Trajectory
 
 NAVSATFIX_TYPES = ("sensor_msgs/msg/NavSatFix", "sensor_msgs/NavSatFix")
 BAG_SUFFIXES = (".bag", ".db3", ".mcap")

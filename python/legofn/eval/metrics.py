@@ -15,7 +15,8 @@ import numpy as np
 
 from legofn.errors import InputError
 from legofn.eval.align import Similarity, umeyama
-from legofn.eval.trajectory import Trajectory, cumulative_distance_m
+from legofn.geometry import invert_poses, rotation_angle_rad
+from legofn.trajectory import Trajectory, cumulative_distance_m
 
 ALIGNMENTS = ("se3", "sim3", "none")
 KITTI_SEGMENTS_M = (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
@@ -100,11 +101,10 @@ def relative_errors(
         d_est = est.positions_m[j] - est.positions_m[i]
         return np.linalg.norm(d_est - d_gt, axis=1), None
     Q, P = gt.matrices(), est.matrices()
-    rel_q = _rigid_inverse(Q[i]) @ Q[j]
-    rel_p = _rigid_inverse(P[i]) @ P[j]
-    E = _rigid_inverse(rel_q) @ rel_p
-    cos_angle = np.clip((np.trace(E[:, :3, :3], axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
-    return np.linalg.norm(E[:, :3, 3], axis=1), np.arccos(cos_angle)
+    rel_q = invert_poses(Q[i]) @ Q[j]
+    rel_p = invert_poses(P[i]) @ P[j]
+    E = invert_poses(rel_q) @ rel_p
+    return np.linalg.norm(E[:, :3, 3], axis=1), rotation_angle_rad(E[:, :3, :3])
 
 
 def rpe_errors(
@@ -187,16 +187,6 @@ def body_rotation(gt: Trajectory, est: Trajectory) -> np.ndarray:
     U, _, Vt = np.linalg.svd(M)
     S = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
     return U @ S @ Vt
-
-
-def _rigid_inverse(T: np.ndarray) -> np.ndarray:
-    """Inverse of (N, 4, 4) rigid motions as (R^T, -R^T t). Files store rotations to ~9
-    digits, so this differs from a general matrix inverse by ~1e-7 relative; evo uses R^T."""
-    R_T = np.transpose(T[:, :3, :3], (0, 2, 1))
-    inv = np.tile(np.eye(4), (len(T), 1, 1))
-    inv[:, :3, :3] = R_T
-    inv[:, :3, 3] = -np.einsum("nij,nj->ni", R_T, T[:, :3, 3])
-    return inv
 
 
 def _check_matched(gt: Trajectory, est: Trajectory) -> None:

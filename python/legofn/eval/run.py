@@ -8,7 +8,7 @@ from legofn.errors import InputError
 from legofn.eval.associate import DEFAULT_MAX_DIFF_S
 from legofn.eval.evaluate import Evaluation, evaluate
 from legofn.eval.files import load_trajectory
-from legofn.eval.trajectory import Trajectory
+from legofn.trajectory import Trajectory
 
 
 def load_run_estimate(run_dir: str | Path, stamped: bool) -> Trajectory:

@@ -1,26 +1,22 @@
 """Trajectory files: KITTI (12 numbers per line: the 3x4 [R|t] row-major) and TUM
-(timestamp tx ty tz qx qy qz qw). Poses are (M, 4, 4) homogeneous T_world_sensor."""
+(timestamp tx ty tz qx qy qz qw), read into and written from legofn.trajectory.Trajectory."""
 
 from __future__ import annotations
 
 import os
 import re
 from pathlib import Path
-from typing import IO, NamedTuple
+from typing import IO
 
 import numpy as np
 
 from legofn.errors import InputError
+from legofn.geometry import quaternion_to_rotation, rotation_to_quaternion
 from legofn.io._atomic import atomic_open
+from legofn.trajectory import Trajectory
 
 _SEPARATORS = re.compile(r"[,\s]+")
 _ORTHONORMAL_TOL = 1e-2  # loose: text files round rotations to a few digits
-
-
-class Trajectory(NamedTuple):
-    poses: np.ndarray  # (M, 4, 4)
-    timestamps: np.ndarray | None  # (M,) s; None for KITTI files
-    format: str  # "kitti" or "tum"
 
 
 def read_poses(path: str | os.PathLike, format: str | None = None) -> Trajectory:
@@ -75,41 +71,7 @@ def read_poses(path: str | os.PathLike, format: str | None = None) -> Trajectory
     bad = np.flatnonzero(error.max(axis=(1, 2)) > _ORTHONORMAL_TOL)
     if bad.size:
         raise InputError(path, f"line {rows[bad[0]][0]}: rotation is not orthonormal")
-    return Trajectory(poses, stamps, format)
-
-
-def quaternion_to_rotation(q_xyzw: np.ndarray) -> np.ndarray:
-    """(M, 4) unit quaternions (x, y, z, w) -> (M, 3, 3) rotation matrices."""
-    x, y, z, w = np.moveaxis(np.asarray(q_xyzw, dtype=float), -1, 0)
-    return np.stack(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    ).transpose(2, 0, 1)
-
-
-def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """(M, 3, 3) rotations -> (M, 4) unit quaternions (x, y, z, w) with w >= 0."""
-    R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
-    q = np.array([_quaternion(r) for r in R]).reshape(-1, 4)
-    q *= np.where(q[:, 3:4] < 0, -1.0, 1.0)
-    return q / np.linalg.norm(q, axis=1, keepdims=True)
-
-
-def _quaternion(r: np.ndarray) -> tuple[float, float, float, float]:
-    # Shepperd's method: divide by the largest of 4w^2, 4x^2, 4y^2, 4z^2 (stable near 180 deg).
-    trace = r[0, 0] + r[1, 1] + r[2, 2]
-    if trace >= max(r[0, 0], r[1, 1], r[2, 2]):
-        s = 2.0 * np.sqrt(1.0 + trace)
-        return ((r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s, s / 4)
-    i = int(np.argmax(np.diag(r)))
-    j, k = (i + 1) % 3, (i + 2) % 3
-    s = 2.0 * np.sqrt(1.0 + r[i, i] - r[j, j] - r[k, k])
-    q = [0.0, 0.0, 0.0, (r[k, j] - r[j, k]) / s]
-    q[i], q[j], q[k] = s / 4, (r[j, i] + r[i, j]) / s, (r[k, i] + r[i, k]) / s
-    return tuple(q)
+    return Trajectory.from_matrices(poses, stamps, format)
 
 
 def _kitti_line(T: np.ndarray) -> str:
@@ -144,6 +106,23 @@ def write_poses_tum(path: str | os.PathLike, timestamps: np.ndarray, poses: np.n
         raise ValueError(f"{len(timestamps)} timestamps for {len(poses)} poses")
     with atomic_open(path) as f:
         f.writelines(_tum_line(t, T) for t, T in zip(timestamps, poses, strict=True))
+
+
+def write_trajectory(
+    path: str | os.PathLike, trajectory: Trajectory, format: str | None = None
+) -> None:
+    """Writes a trajectory as KITTI or TUM, atomically; by default in the format it was read
+    from, else TUM when it has stamps and KITTI when not."""
+    if format is None:
+        format = trajectory.format or ("kitti" if trajectory.stamps_s is None else "tum")
+    if format == "kitti":
+        write_poses_kitti(path, trajectory.poses)
+    elif format == "tum":
+        if trajectory.stamps_s is None:
+            raise ValueError("a TUM file needs stamps: the trajectory has none")
+        write_poses_tum(path, trajectory.stamps_s, trajectory.poses)
+    else:
+        raise ValueError(f"unknown trajectory format {format!r} (kitti or tum)")
 
 
 class TrajectoryWriter:

@@ -11,7 +11,7 @@ import numpy as np
 
 from legofn.errors import InputError
 from legofn.eval.run import load_run_estimate
-from legofn.eval.trajectory import Trajectory
+from legofn.trajectory import Trajectory
 
 LOOP_FIELDS = ("query", "match", "method", "fitness", "inliers", "accepted", "reason", "time_ms")
 

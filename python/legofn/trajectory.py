@@ -1,4 +1,5 @@
-"""A trajectory as the evaluator sees it: positions, optional orientations, optional stamps.
+"""A trajectory: N poses T_world_body with optional time stamps, the one type that the
+trajectory files (legofn.io) are read into and that the evaluation (legofn.eval) works on.
 
 Ground truth from GNSS has positions only; estimates from `legofn run` and KITTI ground truth
 have full poses. Every metric says which of the two it needs.
@@ -13,11 +14,13 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Trajectory:
-    """N poses T_world_body, as positions (N, 3) and rotations (N, 3, 3) or None."""
+    """N poses T_world_body, as positions (N, 3) and rotations (N, 3, 3) or None, with
+    stamps (N,) in seconds or None. `format` is the file format it was read from, if any."""
 
     positions_m: np.ndarray
     rotations: np.ndarray | None = None
     stamps_s: np.ndarray | None = None
+    format: str | None = None
 
     def __post_init__(self) -> None:
         p = np.asarray(self.positions_m, dtype=float)
@@ -36,12 +39,14 @@ class Trajectory:
             object.__setattr__(self, "stamps_s", s)
 
     @classmethod
-    def from_matrices(cls, T: np.ndarray, stamps_s: np.ndarray | None = None) -> Trajectory:
+    def from_matrices(
+        cls, T: np.ndarray, stamps_s: np.ndarray | None = None, format: str | None = None
+    ) -> Trajectory:
         """From (N, 4, 4) or (N, 3, 4) homogeneous poses."""
         T = np.asarray(T, dtype=float)
         if T.ndim != 3 or T.shape[1:] not in ((4, 4), (3, 4)):
             raise ValueError(f"poses must be (N, 4, 4) or (N, 3, 4), got {T.shape}")
-        return cls(T[:, :3, 3].copy(), T[:, :3, :3].copy(), stamps_s)
+        return cls(T[:, :3, 3].copy(), T[:, :3, :3].copy(), stamps_s, format)
 
     def __len__(self) -> int:
         return len(self.positions_m)
@@ -49,6 +54,16 @@ class Trajectory:
     @property
     def has_orientation(self) -> bool:
         return self.rotations is not None
+
+    @property
+    def poses(self) -> np.ndarray:
+        """(N, 4, 4) homogeneous poses (see matrices())."""
+        return self.matrices()
+
+    @property
+    def timestamps(self) -> np.ndarray | None:
+        """(N,) stamps in seconds, or None (KITTI files carry none)."""
+        return self.stamps_s
 
     def matrices(self) -> np.ndarray:
         """(N, 4, 4) homogeneous poses; rotations are identity for a position-only trajectory."""
