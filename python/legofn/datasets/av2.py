@@ -46,6 +46,6 @@ class FeatherFolder(ScanFolder):
         if gap.max() > _MATCH_TOLERANCE_NS:
             raise InputError(path, f"no pose within 1 ms of sweep {self.files[int(gap.argmax())]}")
         T = np.tile(np.eye(4), (len(rows), 1, 1))
-        T[:, :3, :3] = quaternion_to_rotation(q[rows] / np.linalg.norm(q[rows], axis=1)[:, None])
+        T[:, :3, :3] = quaternion_to_rotation(q[rows])
         T[:, :3, 3] = t[rows]
         return np.linalg.inv(T[0]) @ T

@@ -66,7 +66,7 @@ def read_poses(path: str | os.PathLike, format: str | None = None) -> Trajectory
         bad = np.flatnonzero(norms < 1e-6)
         if bad.size:
             raise InputError(path, f"line {rows[bad[0]][0]}: quaternion has zero length")
-        poses[:, :3, :3] = quaternion_to_rotation(values[:, 4:8] / norms[:, None])
+        poses[:, :3, :3] = quaternion_to_rotation(values[:, 4:8])
     error = np.abs(np.einsum("nji,njk->nik", poses[:, :3, :3], poses[:, :3, :3]) - np.eye(3))
     bad = np.flatnonzero(error.max(axis=(1, 2)) > _ORTHONORMAL_TOL)
     if bad.size:
