@@ -147,100 +147,173 @@ def path_length(poses: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1).sum())
 
 
+class RunLoop:
+    """One run folder fed one scan at a time. `run_sequence` drives it from a dataset, the ROS
+    node (legofn.ros) from received clouds: `step` per scan, `snapshot` writes the whole folder
+    mid-run and keeps streaming, `finish` writes it at the end."""
+
+    def __init__(
+        self,
+        pipeline,
+        options: RunOptions,
+        resolved_config: dict,
+        dataset_name: str = "",
+        warn=None,
+    ):
+        self.pipeline = pipeline
+        self.out = Path(options.out_dir)
+        self.out.mkdir(parents=True, exist_ok=True)
+        config_text = yaml.safe_dump(resolved_config, sort_keys=False)
+        atomic_write_text(self.out / "config.yaml", config_text)
+        self._method = resolved_config.get("loop", {}).get("method", "unknown")
+        self._dataset_name = dataset_name
+        self._warn = warn or (lambda message: print(message, file=sys.stderr))
+        self.state = RunState()
+        self._traj = TrajectoryWriter(self.out / "poses_kitti.txt", self.out / "poses_tum.txt")
+        self._timing = _TimingWriter(self.out / "timing.csv")
+        self._usage0 = resource.getrusage(resource.RUSAGE_SELF)
+        self._t0 = time.perf_counter()
+        self._streaming = True
+
+    def step(self, index: int, frame, publish=None) -> np.ndarray:
+        """Processes one frame; returns its T_world_lidar. `publish(T, info)`, called right
+        after the pipeline, may return extra timing.csv columns (name -> ms)."""
+        T = self.pipeline.process(
+            frame.points,
+            frame.timestamp,
+            intensity=frame.intensity,
+            ring=frame.ring,
+            time=frame.time,
+        )
+        info = self.pipeline.last_frame()
+        extra_times = publish(T, info) if publish is not None else None
+        state = self.state
+        state.frames_done += 1
+        state.timestamps.append(float(frame.timestamp))
+        state.invalid_points += int(getattr(frame, "num_invalid", 0))
+        state.degenerate_scans += bool(info.get("degenerate", False))
+        state.heading_weak_scans += bool(info.get("heading_weak", False))
+        if info.get("skipped", False):
+            state.skipped_scans += 1
+            # Not an error: the scan still gets a pose line (extrapolated motion).
+            self._warn(
+                f"warning: scan {index} ({getattr(frame, 'source', '')}): too few points, "
+                "pose extrapolated"
+            )
+        self._traj.write(frame.timestamp, T)
+        times = info.get("times_ms", {})
+        if extra_times:
+            times = {**times, **extra_times}
+        self._timing.write(index, times, info.get("loop_candidates", 0))
+        return T
+
+    def close_streams(self) -> None:
+        if self._streaming:
+            self._traj.close()
+            self._timing.close()
+            self._streaming = False
+
+    def finish(self, extra_summary: dict | None = None) -> dict:
+        """Writes the run folder; returns summary.json's dict."""
+        self.close_streams()
+        return self._write(extra_summary)
+
+    def snapshot(self, extra_summary: dict | None = None) -> dict:
+        """Writes the run folder of the scans so far; the following scans append to it."""
+        if not self._streaming:
+            return self._write(extra_summary)
+        self._traj.close()
+        summary = self._write(extra_summary)
+        self._traj = _AppendingTrajectoryWriter(
+            self.out / "poses_kitti.txt", self.out / "poses_tum.txt"
+        )
+        return summary
+
+    def _write(self, extra_summary: dict | None) -> dict:
+        state, pipeline, out = self.state, self.pipeline, self.out
+        wall = time.perf_counter() - self._t0
+        usage1 = resource.getrusage(resource.RUSAGE_SELF)
+        usage0 = self._usage0
+        cpu = (usage1.ru_utime - usage0.ru_utime) + (usage1.ru_stime - usage0.ru_stime)
+
+        # The optimised trajectory replaces the live one (same lines count, atomically).
+        poses = np.asarray(pipeline.trajectory()).reshape(-1, 4, 4)
+        stamps = np.asarray(state.timestamps[: len(poses)])
+        if len(poses) == state.frames_done:
+            write_poses_kitti(out / "poses_kitti.txt", poses)
+            write_poses_tum(out / "poses_tum.txt", stamps, poses)
+        events = list(pipeline.loop_events())
+        write_loops_csv(out / "loops.csv", events)
+        write_loop_poses_csv(out / "loops_poses.csv", events)
+        map_points = np.asarray(pipeline.map(), dtype=np.float64).reshape(-1, 3)
+        write_pcd(
+            out / "map.pcd", {"x": map_points[:, 0], "y": map_points[:, 1], "z": map_points[:, 2]}
+        )
+
+        summary = {
+            "method": self._method,
+            "dataset": self._dataset_name,
+            "frames": state.frames_done,
+            "interrupted": state.interrupted,
+            "wall_time_s": round(wall, 3),
+            "cpu_time_s": round(cpu, 3),
+            "cpu_percent": round(100.0 * cpu / wall, 1) if wall > 0 else 0.0,
+            "peak_rss_mb": round(usage1.ru_maxrss / 1024.0, 1),
+            "scans_per_s": round(state.frames_done / wall, 2) if wall > 0 else 0.0,
+            "path_length_m": round(path_length(poses), 3),
+            "loops_tried": len(events),
+            "loops_accepted": sum(bool(e["accepted"]) for e in events),
+            "degenerate_scans": state.degenerate_scans,
+            # Heading taken from the motion model (bare ground, no structure in range).
+            "heading_weak_scans": state.heading_weak_scans,
+            "skipped_scans": state.skipped_scans,
+            "invalid_points_dropped": state.invalid_points,
+            "map_points": int(len(map_points)),
+        }
+        summary.update(pipeline.stats() if hasattr(pipeline, "stats") else {})
+        summary.update(extra_summary or {})
+        write_summary(out, summary)
+        return summary
+
+
+class _AppendingTrajectoryWriter(TrajectoryWriter):
+    """Continues pose files that a snapshot rewrote (appends where TrajectoryWriter truncates)."""
+
+    def __init__(self, path_kitti: Path, path_tum: Path):
+        super().__init__(None, None)
+        for path, is_tum in ((path_kitti, False), (path_tum, True)):
+            self._files.append((open(path, "a", encoding="utf-8"), is_tum))  # noqa: SIM115
+
+
 def run_sequence(dataset, pipeline, options: RunOptions, resolved_config: dict) -> dict:
     """Runs `pipeline` over `dataset` and writes the run folder. Returns summary.json's dict."""
-    out = Path(options.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "config.yaml", yaml.safe_dump(resolved_config, sort_keys=False))
-
     stop = len(dataset)
     if options.max_frames is not None:
         stop = min(stop, options.start + options.max_frames)
     indices = range(options.start, stop)
-    state = RunState()
-    traj = TrajectoryWriter(out / "poses_kitti.txt", out / "poses_tum.txt")
-    timing = _TimingWriter(out / "timing.csv")
-    usage0 = resource.getrusage(resource.RUSAGE_SELF)
-    t0 = time.perf_counter()
+    bar = None
+    run = RunLoop(
+        pipeline,
+        options,
+        resolved_config,
+        dataset_name=getattr(dataset, "name", ""),
+        warn=lambda message: bar.write(message, file=sys.stderr),
+    )
     bar = _progress(len(indices), options.progress)
     # The next scans load in a thread while the C++ pipeline (GIL released) runs on this one.
     prefetch = Prefetcher(dataset, indices, depth=options.prefetch)
     try:
         for i, frame in zip(indices, prefetch, strict=False):
-            T = pipeline.process(
-                frame.points,
-                frame.timestamp,
-                intensity=frame.intensity,
-                ring=frame.ring,
-                time=frame.time,
-            )
-            info = pipeline.last_frame()
-            state.frames_done += 1
-            state.timestamps.append(float(frame.timestamp))
-            state.invalid_points += int(getattr(frame, "num_invalid", 0))
-            state.degenerate_scans += bool(info.get("degenerate", False))
-            state.heading_weak_scans += bool(info.get("heading_weak", False))
-            if info.get("skipped", False):
-                state.skipped_scans += 1
-                # Not an error: the scan still gets a pose line (extrapolated motion).
-                bar.write(
-                    f"warning: scan {i} ({getattr(frame, 'source', '')}): too few points, "
-                    "pose extrapolated",
-                    file=sys.stderr,
-                )
-            traj.write(frame.timestamp, T)
-            timing.write(i, info.get("times_ms", {}), info.get("loop_candidates", 0))
+            run.step(i, frame)
             bar.update(1)
     except KeyboardInterrupt:
-        state.interrupted = True
+        run.state.interrupted = True
         print("\ninterrupted: writing what was done", file=sys.stderr)
     finally:
         prefetch.close()
         bar.close()
-        traj.close()
-        timing.close()
-
-    wall = time.perf_counter() - t0
-    usage1 = resource.getrusage(resource.RUSAGE_SELF)
-    cpu = (usage1.ru_utime - usage0.ru_utime) + (usage1.ru_stime - usage0.ru_stime)
-
-    # The optimised trajectory replaces the live one (same lines count, atomically).
-    poses = np.asarray(pipeline.trajectory()).reshape(-1, 4, 4)
-    stamps = np.asarray(state.timestamps[: len(poses)])
-    if len(poses) == state.frames_done:
-        write_poses_kitti(out / "poses_kitti.txt", poses)
-        write_poses_tum(out / "poses_tum.txt", stamps, poses)
-    events = list(pipeline.loop_events())
-    write_loops_csv(out / "loops.csv", events)
-    write_loop_poses_csv(out / "loops_poses.csv", events)
-    map_points = np.asarray(pipeline.map(), dtype=np.float64).reshape(-1, 3)
-    write_pcd(
-        out / "map.pcd", {"x": map_points[:, 0], "y": map_points[:, 1], "z": map_points[:, 2]}
-    )
-
-    summary = {
-        "method": resolved_config.get("loop", {}).get("method", "unknown"),
-        "dataset": getattr(dataset, "name", ""),
-        "frames": state.frames_done,
-        "interrupted": state.interrupted,
-        "wall_time_s": round(wall, 3),
-        "cpu_time_s": round(cpu, 3),
-        "cpu_percent": round(100.0 * cpu / wall, 1) if wall > 0 else 0.0,
-        "peak_rss_mb": round(usage1.ru_maxrss / 1024.0, 1),
-        "scans_per_s": round(state.frames_done / wall, 2) if wall > 0 else 0.0,
-        "path_length_m": round(path_length(poses), 3),
-        "loops_tried": len(events),
-        "loops_accepted": sum(bool(e["accepted"]) for e in events),
-        "degenerate_scans": state.degenerate_scans,
-        # Heading taken from the motion model (bare ground, no structure in range).
-        "heading_weak_scans": state.heading_weak_scans,
-        "skipped_scans": state.skipped_scans,
-        "invalid_points_dropped": state.invalid_points,
-        "map_points": int(len(map_points)),
-    }
-    summary.update(pipeline.stats() if hasattr(pipeline, "stats") else {})
-    write_summary(out, summary)
-    return summary
+        run.close_streams()
+    return run.finish()
 
 
 def write_summary(out: Path, summary: dict) -> None:
