@@ -9,7 +9,7 @@ import sys
 
 from legofn.errors import LegofnError
 
-COMMANDS = ["run", "info", "demo", "simulate", "eval", "compare"]
+COMMANDS = ["run", "info", "demo", "simulate", "eval", "compare", "ros"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,402 @@
+"""The live run loop behind `legofn ros`, free of any ROS client library.
+
+A transport (legofn.ros.ros1 for rospy; an rclpy one would be the same size) hands each received
+cloud to `LiveRun.submit` on its subscriber thread and does nothing else there. The scans wait in
+a bounded queue (when the pipeline falls behind the oldest one is dropped and counted, so memory
+and latency stay bounded) and a pipeline thread drives the same RunLoop as `legofn run`, so the
+run folder is the one `legofn run` writes, plus a latency_ms column in timing.csv (receipt to
+odometry published). Odometry goes out on the pipeline thread; the path, the voxelised map and
+the loops are built and published on a third thread from copies taken between scans.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import queue
+import threading
+import time
+import types
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from legofn.datasets.fields import frame_from_fields
+from legofn.datasets.rosbag import decode_pointcloud2
+from legofn.errors import InputError, LegofnError
+from legofn.runner import RunLoop, RunOptions
+
+AUTO_SENSOR_SCANS = 3  # `--sensor auto` looks at the first scans before the pipeline starts
+MAP_PERIOD_S = 1.0  # the map is republished at most this often
+MAP_VOXEL_M = 0.2  # and thinned to one point per voxel of this size
+SAVE_WAIT_S = 1.0  # a save lets queued scans through first, but waits no longer than this
+QUEUE_SIZE = 10  # scans waiting for the pipeline (1 s of a 10 Hz sensor)
+
+
+@dataclasses.dataclass
+class Scan:
+    """A received cloud. `cloud` has PointCloud2's fields: fields (name, offset, datatype,
+    count), is_bigendian, point_step, row_step, width, height, data."""
+
+    cloud: object
+    stamp_s: float
+    frame_id: str
+    received_s: float  # time.perf_counter() when the subscriber got it
+    stamp: object = None  # the header's stamp as the transport has it (republished unchanged)
+    number: int = 0  # order of receipt, from 0 (set by LiveRun.submit), for messages
+
+
+class Outputs(Protocol):
+    """What a transport publishes. Poses are T_map_lidar, map = the first scan's LiDAR frame."""
+
+    def odometry(self, scan: Scan, T_map_lidar: np.ndarray) -> None: ...  # and TF
+    def path(self, stamps_s: np.ndarray, T_map_lidar: np.ndarray) -> None: ...
+    def map(self, points: np.ndarray) -> None: ...  # (N, 3) float32, voxelised
+    def loops(self, segments: np.ndarray) -> None: ...  # (K, 2, 3) query, match positions
+
+
+def voxelise(points: np.ndarray, voxel_m: float) -> np.ndarray:
+    """One point (the first) per occupied voxel, as float32."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if len(points) == 0:
+        return points.astype(np.float32)
+    keys = np.floor(points / voxel_m).astype(np.int64)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    return points[np.sort(first)].astype(np.float32)
+
+
+def _with_array_data(cloud) -> object:
+    """The cloud with `data` as a uint8 array (rospy gives bytes, rclpy an array.array)."""
+    data = cloud.data
+    if isinstance(data, np.ndarray):
+        return cloud
+    view = types.SimpleNamespace(**{k: getattr(cloud, k) for k in _CLOUD_ATTRS})
+    view.data = np.frombuffer(data, dtype=np.uint8)
+    return view
+
+
+_CLOUD_ATTRS = ("fields", "is_bigendian", "point_step", "row_step", "width", "height")
+
+
+class _Save:
+    def __init__(self):
+        self.done = threading.Event()
+        self.asked_s = time.monotonic()
+        self.result: dict | None = None
+        self.error: str | None = None
+
+
+class LiveRun:
+    """Scans in (`submit`), published results out, one run folder written by `save` and
+    `close`. `make_pipeline(frames)` builds the Pipeline; it gets the first scans when the sensor
+    is detected from them (`auto_frames` > 0), else an empty list before the first scan."""
+
+    def __init__(
+        self,
+        make_pipeline,
+        options: RunOptions,
+        outputs: Outputs,
+        topic: str,
+        log=print,
+        warn=None,
+        queue_size: int = QUEUE_SIZE,
+        auto_frames: int = 0,
+        report: bool = True,
+        on_fatal=None,
+    ):
+        self._make_pipeline = make_pipeline
+        self._options = options
+        self._outputs = outputs
+        self._topic = topic
+        self._log = log
+        self._warn = warn or log
+        self._auto_frames = auto_frames
+        self._report = report
+        self._on_fatal = on_fatal or (lambda reason: None)
+        self._queue: queue.Queue[Scan] = queue.Queue(maxsize=queue_size)
+        self._submit_lock = threading.Lock()
+        self.received = 0
+        self.dropped = 0
+        self.bad: collections.Counter[str] = collections.Counter()
+        self.latencies_ms: list[float] = []
+        self._built: tuple | None = None  # (pipeline, resolved config, sensor reason)
+        self._run: RunLoop | None = None
+        self._pending: list[tuple[object, Scan]] = []  # frames waiting for the sensor detection
+        self._last_stamp_s = -np.inf
+        self._last_map_s = -np.inf
+        self._map_dirty = False
+        self._loops_accepted = 0
+        self._saves: collections.deque[_Save] = collections.deque()
+        self._stop = threading.Event()
+        self.failed: str | None = None  # set when the run cannot go on (no pipeline)
+        self._slots: dict[str, object] = {}
+        self._slots_changed = threading.Condition()
+        self._worker = threading.Thread(target=self._work, name="legofn-pipeline", daemon=True)
+        self._publisher = threading.Thread(
+            target=self._publish_loop, name="legofn-publish", daemon=True
+        )
+
+    # -- subscriber side --------------------------------------------------------------------
+
+    def start(self) -> None:
+        if self._auto_frames == 0:
+            self._build_pipeline([])  # a bad sensor or config fails here, before any scan
+        self._worker.start()
+        self._publisher.start()
+
+    def submit(self, scan: Scan) -> None:
+        """Called on the subscriber thread: queue the scan, dropping the oldest when full."""
+        with self._submit_lock:
+            scan.number = self.received
+            self.received += 1
+            try:
+                self._queue.put_nowait(scan)
+                return
+            except queue.Full:
+                pass
+            try:
+                self._queue.get_nowait()
+                self.dropped += 1
+            except queue.Empty:
+                pass
+            self._queue.put_nowait(scan)
+        if self.dropped == 1 or self.dropped % 100 == 0:
+            self._warn(f"falling behind: dropped {self.dropped} scan(s) so far (queue full)")
+
+    # -- save and shutdown ------------------------------------------------------------------
+
+    def save(self, timeout_s: float = 60.0) -> tuple[bool, str]:
+        """Writes the run folder (from any thread); returns (success, message)."""
+        request = _Save()
+        self._saves.append(request)
+        if not request.done.wait(timeout_s):
+            return False, f"save timed out after {timeout_s:.0f} s"
+        if request.error:
+            return False, request.error
+        self._write_report()
+        frames = request.result["frames"] if request.result else 0
+        return True, f"saved {frames} scans to {self._options.out_dir}"
+
+    def close(self, timeout_s: float = 60.0) -> dict | None:
+        """Processes the scans still queued, stops the threads and writes the run folder.
+        Returns summary.json's dict (None when no scan was processed)."""
+        self._stop.set()
+        if self._worker.is_alive():
+            self._worker.join(timeout_s)
+        with self._slots_changed:
+            self._slots_changed.notify_all()
+        if self._publisher.is_alive():
+            self._publisher.join(timeout_s)
+        if self._run is None:
+            return None
+        summary = self._run.finish(self._extra_summary())
+        self._write_report()
+        return summary
+
+    def _write_report(self) -> None:
+        if not self._report:
+            return
+        from legofn.report import write_report
+
+        try:
+            write_report(self._options.out_dir)
+        except (LegofnError, ValueError, OSError) as e:  # the run folder is complete without it
+            self._warn(f"no report written: {e}")
+
+    def _extra_summary(self) -> dict:
+        lat = np.asarray(self.latencies_ms)
+        latency = {}
+        if len(lat):
+            latency = {
+                "mean": round(float(lat.mean()), 3),
+                "p50": round(float(np.percentile(lat, 50)), 3),
+                "p95": round(float(np.percentile(lat, 95)), 3),
+                "max": round(float(lat.max()), 3),
+            }
+        return {
+            "topic": self._topic,
+            "scans_received": self.received,
+            "scans_dropped": self.dropped,
+            "bad_messages": dict(self.bad),
+            "latency_ms": latency,
+        }
+
+    # -- pipeline thread --------------------------------------------------------------------
+
+    def _work(self) -> None:
+        while True:
+            try:
+                scan = self._queue.get(timeout=0.05)
+            except queue.Empty:
+                scan = None
+            if scan is not None and self.failed is None:
+                try:
+                    self._handle(scan)
+                except Exception as e:  # a bug must not take the node down: skip the scan
+                    self._skip("internal error", self._topic, repr(e))
+            self._serve_saves()
+            if self._stop.is_set() and self._queue.empty():
+                self._serve_saves(force=True)
+                return
+
+    def _serve_saves(self, force: bool = False) -> None:
+        if not self._saves:
+            return
+        if not force and not self._queue.empty():
+            if time.monotonic() - self._saves[0].asked_s < SAVE_WAIT_S:
+                return  # let the queued scans through first
+        while self._saves:
+            request = self._saves.popleft()
+            try:
+                if self._run is None:
+                    request.error = self.failed or "no scan processed yet: nothing to save"
+                else:
+                    request.result = self._run.snapshot(self._extra_summary())
+            except LegofnError as e:
+                request.error = str(e)
+            request.done.set()
+
+    def _build_pipeline(self, frames: list) -> None:
+        try:
+            self._built = self._make_pipeline(frames)
+        except LegofnError as e:
+            self.failed = str(e)
+            self._on_fatal(self.failed)
+            raise
+        pipeline, _, sensor_reason = self._built
+        self._log(f"sensor {pipeline.sensor.name} ({sensor_reason}); run folder {self.out_dir}")
+
+    @property
+    def out_dir(self) -> Path:
+        return Path(self._options.out_dir)
+
+    def _handle(self, scan: Scan) -> None:
+        index = self.received_frames()
+        source = f"{self._topic} message {scan.number}"
+        frame = self._to_frame(scan, index, source)
+        if frame is None:
+            return
+        self._last_stamp_s = scan.stamp_s
+        if self._run is None:
+            self._pending.append((frame, scan))
+            if len(self._pending) < self._auto_frames:
+                return
+            if self._built is None:
+                try:
+                    self._build_pipeline([f for f, _ in self._pending])
+                except LegofnError:
+                    return
+            # The run folder appears with the first usable scan.
+            pipeline, config, _ = self._built
+            self._run = RunLoop(
+                pipeline, self._options, config, dataset_name=self._topic, warn=self._warn
+            )
+            pending, self._pending = self._pending, []
+            for f, s in pending:
+                self._process(f, s)
+            return
+        self._process(frame, scan)
+
+    def received_frames(self) -> int:
+        done = self._run.state.frames_done if self._run is not None else 0
+        return done + len(self._pending)
+
+    def _to_frame(self, scan: Scan, index: int, source: str):
+        """The scan as a Frame, or None (logged, counted) when it is unusable."""
+        cloud = scan.cloud
+        if scan.stamp_s <= self._last_stamp_s:
+            return self._skip(
+                "stamp not increasing",
+                source,
+                f"stamp {scan.stamp_s:.6f} s is not after the previous scan's "
+                f"{self._last_stamp_s:.6f} s",
+            )
+        if int(cloud.width) * int(cloud.height) == 0 or len(cloud.data) == 0:
+            return self._skip("empty cloud", source, "no points")
+        try:
+            fields = decode_pointcloud2(_with_array_data(cloud), source)
+            frame = frame_from_fields(fields, index, scan.stamp_s, source)
+        except InputError as e:
+            kind = "no x/y/z field" if "field (fields:" in str(e) else "unreadable cloud"
+            return self._skip(kind, source, e.problem)
+        if len(frame.points) == 0:
+            return self._skip("NaN cloud", source, f"all {frame.num_invalid} points NaN or inf")
+        return frame
+
+    def _skip(self, kind: str, source: str, detail: str) -> None:
+        self.bad[kind] += 1
+        if self.bad[kind] == 1:
+            self._warn(
+                f"skipping {source}: {detail} (later '{kind}' messages are skipped without a "
+                "message and counted in summary.json's bad_messages)"
+            )
+        return None
+
+    def _process(self, frame, scan: Scan) -> None:
+        seen: dict = {}
+
+        def publish(T, info):
+            self._outputs.odometry(scan, T)
+            latency_ms = (time.perf_counter() - scan.received_s) * 1e3
+            self.latencies_ms.append(latency_ms)
+            seen["info"] = info
+            return {"latency": latency_ms}
+
+        try:
+            self._run.step(frame.index, frame, publish)
+        except InputError as e:
+            self._skip("rejected by the pipeline", frame.source, str(e))
+            return
+        info = seen.get("info", {})
+        self._after_scan(info)
+
+    def _after_scan(self, info: dict) -> None:
+        """Copies what the publisher thread needs (the pipeline is only touched here)."""
+        pipeline = self._run.pipeline
+        keyframe = bool(info.get("is_keyframe")) or bool(info.get("loop_closed"))
+        self._map_dirty |= keyframe
+        updates: dict[str, object] = {}
+        if keyframe:
+            poses = pipeline.trajectory()
+            stamps = np.asarray(self._run.state.timestamps[: len(poses)])
+            updates["path"] = (stamps, poses)
+        if info.get("loop_closed") or keyframe:
+            accepted = [e for e in pipeline.loop_events() if e["accepted"]]
+            if len(accepted) != self._loops_accepted or info.get("loop_closed"):
+                self._loops_accepted = len(accepted)
+                poses = pipeline.trajectory()
+                segments = np.array(
+                    [[poses[e["query"]][:3, 3], poses[e["match"]][:3, 3]] for e in accepted]
+                ).reshape(-1, 2, 3)
+                updates["loops"] = segments
+        now = time.monotonic()
+        if self._map_dirty and now - self._last_map_s >= MAP_PERIOD_S:
+            self._last_map_s = now
+            self._map_dirty = False
+            updates["map"] = pipeline.map()
+        if updates:
+            with self._slots_changed:
+                self._slots.update(updates)
+                self._slots_changed.notify()
+
+    # -- publisher thread -------------------------------------------------------------------
+
+    def _publish_loop(self) -> None:
+        while True:
+            with self._slots_changed:
+                while not self._slots and not (self._stop.is_set() and not self._worker.is_alive()):
+                    self._slots_changed.wait(0.2)
+                if not self._slots:
+                    return
+                slots, self._slots = self._slots, {}
+            for name, value in slots.items():
+                try:
+                    if name == "path":
+                        self._outputs.path(*value)
+                    elif name == "map":
+                        self._outputs.map(voxelise(value, MAP_VOXEL_M))
+                    else:
+                        self._outputs.loops(value)
+                except Exception as e:  # a transport error must not stop the node
+                    self._skip(f"publishing {name} failed", self._topic, repr(e))
