@@ -146,6 +146,9 @@ class Recorder:
     def loops(self, segments):
         self.loop_counts.append(len(segments))
 
+    def wanted(self, name):
+        return True
+
 
 def live_run(tmp_path, pipeline, queue_size=10, report=False):
     from legofn.ros.live import LiveRun
@@ -197,6 +200,17 @@ def test_live_reads_ring_and_point_time_of_each_driver_layout(tmp_path, layout):
     np.testing.assert_allclose(call["time"], t[keep] - t[keep].min(), atol=2e-6)  # seconds
     assert call["stamp"] == STAMP0_S
     assert [(s, f) for s, f, _ in outputs.poses] == [(STAMP0_S, "os_sensor")]
+
+
+def test_voxelise_keeps_one_point_per_voxel():
+    from legofn.ros.live import voxelise
+
+    rng = np.random.default_rng(1)
+    points = rng.uniform(-3, 3, (5000, 3))
+    kept = voxelise(points, 0.5)
+    keys = np.floor(points / 0.5)
+    assert len(kept) == len(np.unique(keys, axis=0))
+    assert len(np.unique(np.floor(kept.astype(np.float64) / 0.5), axis=0)) == len(kept)
 
 
 def test_live_auto_sensor_starts_the_pipeline_from_the_first_usable_scans(tmp_path):
@@ -301,7 +315,7 @@ def test_live_save_mid_run_writes_a_complete_folder_and_goes_on(tmp_path):
     np.testing.assert_allclose(kitti[:, 0, 3], np.arange(5))  # snapshot + appended lines
     header = (out / "timing.csv").read_text().splitlines()[0].split(",")
     assert "latency_ms" in header and len((out / "timing.csv").read_text().splitlines()) == 6
-    assert outputs.paths and outputs.paths[-1] == 5
+    assert outputs.paths[0] == 1  # the first keyframe at once, then at most 1 Hz
 
 
 def test_save_before_any_scan_fails_with_a_reason(tmp_path):

@@ -29,6 +29,7 @@ from legofn.runner import RunLoop, RunOptions
 
 AUTO_SENSOR_SCANS = 3  # `--sensor auto` looks at the first scans before the pipeline starts
 MAP_PERIOD_S = 1.0  # the map is republished at most this often
+PATH_PERIOD_S = 1.0  # and the path, except right after a loop optimisation
 MAP_VOXEL_M = 0.2  # and thinned to one point per voxel of this size
 SAVE_WAIT_S = 1.0  # a save lets queued scans through first, but waits no longer than this
 QUEUE_SIZE = 10  # scans waiting for the pipeline (1 s of a 10 Hz sensor)
@@ -54,6 +55,7 @@ class Outputs(Protocol):
     def path(self, stamps_s: np.ndarray, T_map_lidar: np.ndarray) -> None: ...
     def map(self, points: np.ndarray) -> None: ...  # (N, 3) float32, voxelised
     def loops(self, segments: np.ndarray) -> None: ...  # (K, 2, 3) query, match positions
+    def wanted(self, name: str) -> bool: ...  # does anyone listen to "path", "map" or "loops"
 
 
 def voxelise(points: np.ndarray, voxel_m: float) -> np.ndarray:
@@ -62,7 +64,11 @@ def voxelise(points: np.ndarray, voxel_m: float) -> np.ndarray:
     if len(points) == 0:
         return points.astype(np.float32)
     keys = np.floor(points / voxel_m).astype(np.int64)
-    _, first = np.unique(keys, axis=0, return_index=True)
+    keys -= keys.min(axis=0)
+    size = keys.max(axis=0) + 1
+    # One integer per voxel: a 1-D unique is ~10x faster than np.unique(axis=0).
+    flat = (keys[:, 0] * size[1] + keys[:, 1]) * size[2] + keys[:, 2]
+    _, first = np.unique(flat, return_index=True)
     return points[np.sort(first)].astype(np.float32)
 
 
@@ -124,8 +130,8 @@ class LiveRun:
         self._run: RunLoop | None = None
         self._pending: list[tuple[object, Scan]] = []  # frames waiting for the sensor detection
         self._last_stamp_s = -np.inf
-        self._last_map_s = -np.inf
-        self._map_dirty = False
+        self._last_map_s = self._last_path_s = -np.inf
+        self._map_dirty = self._path_dirty = False
         self._loops_accepted = 0
         self._saves: collections.deque[_Save] = collections.deque()
         self._stop = threading.Event()
@@ -352,28 +358,33 @@ class LiveRun:
         self._after_scan(info)
 
     def _after_scan(self, info: dict) -> None:
-        """Copies what the publisher thread needs (the pipeline is only touched here)."""
+        """Copies what the publisher thread needs (the pipeline is only touched here): the path
+        right after a loop optimisation, else at most once a second as keyframes come; the map
+        at most once a second; the loops when one was tried. Path and map only while someone
+        subscribes (they are latched: a new subscriber gets the next one within a second)."""
         pipeline = self._run.pipeline
-        keyframe = bool(info.get("is_keyframe")) or bool(info.get("loop_closed"))
+        loop_closed = bool(info.get("loop_closed"))
+        keyframe = bool(info.get("is_keyframe")) or loop_closed
         self._map_dirty |= keyframe
-        updates: dict[str, object] = {}
-        if keyframe:
-            poses = pipeline.trajectory()
-            stamps = np.asarray(self._run.state.timestamps[: len(poses)])
-            updates["path"] = (stamps, poses)
-        if info.get("loop_closed") or keyframe:
-            accepted = [e for e in pipeline.loop_events() if e["accepted"]]
-            if len(accepted) != self._loops_accepted or info.get("loop_closed"):
-                self._loops_accepted = len(accepted)
-                poses = pipeline.trajectory()
-                segments = np.array(
-                    [[poses[e["query"]][:3, 3], poses[e["match"]][:3, 3]] for e in accepted]
-                ).reshape(-1, 2, 3)
-                updates["loops"] = segments
+        self._path_dirty |= keyframe
         now = time.monotonic()
-        if self._map_dirty and now - self._last_map_s >= MAP_PERIOD_S:
-            self._last_map_s = now
-            self._map_dirty = False
+        updates: dict[str, object] = {}
+        poses = None
+        wanted = self._outputs.wanted
+        path_due = loop_closed or now - self._last_path_s >= PATH_PERIOD_S
+        if self._path_dirty and path_due and wanted("path"):
+            self._last_path_s, self._path_dirty = now, False
+            poses = pipeline.trajectory()
+            updates["path"] = (np.asarray(self._run.state.timestamps[: len(poses)]), poses)
+        if loop_closed or info.get("loop_candidates", 0):
+            accepted = [e for e in pipeline.loop_events() if e["accepted"]]
+            if loop_closed or len(accepted) != self._loops_accepted:
+                self._loops_accepted = len(accepted)
+                poses = pipeline.trajectory() if poses is None else poses
+                segments = [[poses[e["query"]][:3, 3], poses[e["match"]][:3, 3]] for e in accepted]
+                updates["loops"] = np.array(segments).reshape(-1, 2, 3)
+        if self._map_dirty and now - self._last_map_s >= MAP_PERIOD_S and wanted("map"):
+            self._last_map_s, self._map_dirty = now, False
             updates["map"] = pipeline.map()
         if updates:
             with self._slots_changed:

@@ -52,7 +52,7 @@ class Ros1Outputs:
     """live.Outputs over rospy publishers."""
 
     def __init__(self, rospy):
-        from geometry_msgs.msg import Point, Pose, PoseStamped, TransformStamped
+        from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, TransformStamped
         from sensor_msgs.msg import PointCloud2, PointField
         from std_msgs.msg import Header
         from tf2_msgs.msg import TFMessage
@@ -64,6 +64,7 @@ class Ros1Outputs:
             Point=Point,
             Pose=Pose,
             PoseStamped=PoseStamped,
+            Quaternion=Quaternion,
             TransformStamped=TransformStamped,
             PointCloud2=PointCloud2,
             PointField=PointField,
@@ -82,14 +83,16 @@ class Ros1Outputs:
         self._loops = pub(LOOPS_TOPIC, MarkerArray, queue_size=1, latch=True)
         self.last_stamp = None
 
-    def _pose(self, T: np.ndarray):
-        m = self._m
-        q = rotation_to_quaternion(T[:3, :3])[0]
-        pose = m["Pose"]()
-        pose.position.x, pose.position.y, pose.position.z = (float(v) for v in T[:3, 3])
-        o = pose.orientation
-        o.x, o.y, o.z, o.w = (float(v) for v in q)
-        return pose
+    def wanted(self, name: str) -> bool:
+        publisher = {"path": self._path, "map": self._map, "loops": self._loops}[name]
+        return publisher.get_num_connections() > 0
+
+    def _poses(self, T: np.ndarray) -> list:
+        """geometry_msgs/Pose of each of (M, 4, 4) poses."""
+        T = np.asarray(T, dtype=float).reshape(-1, 4, 4)
+        Pose, Point, Quaternion = self._m["Pose"], self._m["Point"], self._m["Quaternion"]
+        rows = np.hstack([T[:, :3, 3], rotation_to_quaternion(T[:, :3, :3])]).tolist()
+        return [Pose(Point(*r[:3]), Quaternion(*r[3:])) for r in rows]
 
     def _header(self, stamp=None):
         """A map-frame header, stamped like the latest scan unless told otherwise."""
@@ -103,7 +106,7 @@ class Ros1Outputs:
         m = self._m
         self.last_stamp = scan.stamp
         odom = m["Odometry"](header=self._header(scan.stamp), child_frame_id=scan.frame_id)
-        odom.pose.pose = pose = self._pose(T)
+        odom.pose.pose = pose = self._poses(T)[0]
         tf = m["TransformStamped"](header=self._header(scan.stamp), child_frame_id=scan.frame_id)
         tf.transform.translation.x = pose.position.x
         tf.transform.translation.y = pose.position.y
@@ -117,9 +120,9 @@ class Ros1Outputs:
             return
         m, Time = self._m, self._rospy.Time
         msg = m["Path"](header=self._header())
-        for t, T in zip(stamps_s, poses, strict=False):
+        for t, pose in zip(stamps_s, self._poses(poses), strict=False):
             h = m["Header"](stamp=Time.from_sec(float(t)), frame_id=MAP_FRAME)
-            msg.poses.append(m["PoseStamped"](header=h, pose=self._pose(T)))
+            msg.poses.append(m["PoseStamped"](header=h, pose=pose))
         self._path.publish(msg)
 
     def map(self, points: np.ndarray) -> None:
