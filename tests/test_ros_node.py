@@ -102,8 +102,9 @@ class StandInPipeline:
 
     sensor = types.SimpleNamespace(name="stand-in")
 
-    def __init__(self, delay_s: float = 0.0):
+    def __init__(self, delay_s: float = 0.0, loop_at: int | None = None):
         self.delay_s = delay_s
+        self.loop_at = loop_at  # this scan closes a loop with scan 0
         self.calls: list[dict] = []
 
     def process(self, points, timestamp, intensity=None, ring=None, time=None):
@@ -113,7 +114,13 @@ class StandInPipeline:
         return self.trajectory()[-1]
 
     def last_frame(self):
-        return {"is_keyframe": True, "times_ms": {"total": 1.0}, "loop_candidates": 0}
+        closed = len(self.calls) - 1 == self.loop_at
+        return {
+            "is_keyframe": True,
+            "loop_closed": closed,
+            "times_ms": {"total": 1.0},
+            "loop_candidates": int(closed),
+        }
 
     def trajectory(self):
         poses = np.tile(np.eye(4), (len(self.calls), 1, 1))
@@ -124,7 +131,10 @@ class StandInPipeline:
         return np.zeros((0, 3))
 
     def loop_events(self):
-        return []
+        if self.loop_at is None or len(self.calls) <= self.loop_at:
+            return []
+        event = dict(query=self.loop_at, match=0, method="fn", fitness=0.1, inliers=100)
+        return [dict(event, accepted=True, reason="ok", time_ms=1.0)]
 
 
 _sleep = time.sleep
@@ -132,7 +142,7 @@ _sleep = time.sleep
 
 class Recorder:
     def __init__(self):
-        self.poses, self.paths, self.maps, self.loop_counts = [], [], [], []
+        self.poses, self.paths, self.maps, self.segments = [], [], [], []
 
     def odometry(self, scan, T):
         self.poses.append((scan.stamp_s, scan.frame_id, np.array(T)))
@@ -144,7 +154,7 @@ class Recorder:
         self.maps.append(len(points))
 
     def loops(self, segments):
-        self.loop_counts.append(len(segments))
+        self.segments.append(np.array(segments))
 
     def wanted(self, name):
         return True
@@ -295,7 +305,7 @@ def test_live_drops_the_oldest_scans_when_behind_and_counts_them(tmp_path):
 
 
 def test_live_save_mid_run_writes_a_complete_folder_and_goes_on(tmp_path):
-    pipeline = StandInPipeline()
+    pipeline = StandInPipeline(loop_at=2)
     run, outputs, _ = live_run(tmp_path, pipeline)
     xyz, t = small_scan()
     cloud = fake_cloud("robosense", xyz, t, STAMP0_S)
@@ -315,7 +325,11 @@ def test_live_save_mid_run_writes_a_complete_folder_and_goes_on(tmp_path):
     np.testing.assert_allclose(kitti[:, 0, 3], np.arange(5))  # snapshot + appended lines
     header = (out / "timing.csv").read_text().splitlines()[0].split(",")
     assert "latency_ms" in header and len((out / "timing.csv").read_text().splitlines()) == 6
-    assert outputs.paths[0] == 1  # the first keyframe at once, then at most 1 Hz
+    # Paths at the first scan, the loop closure (3 poses), the save (3), and at most 1 Hz between
+    # (the publisher sends the latest of each kind in its turn).
+    assert outputs.paths == sorted(outputs.paths) and outputs.paths[-1] >= 3
+    # The accepted loop as a line from scan 2's position to scan 0's.
+    np.testing.assert_allclose(outputs.segments[-1], [[[2, 0, 0], [0, 0, 0]]])
 
 
 def test_save_before_any_scan_fails_with_a_reason(tmp_path):
@@ -525,7 +539,18 @@ def test_played_bag_gives_legofn_run_odometry_without_drops(roscore, orchard, tm
                  "--no-report"]) == 0  # fmt: skip
     expected = np.loadtxt(reference / "poses_kitti.txt").reshape(-1, 3, 4)[:, :, 3]
 
-    odometry = Odometry(roscore.rospy)
+    from legofn.ros.ros1 import MAP_TOPIC, PATH_TOPIC, nav_msgs_types
+    from sensor_msgs.msg import PointCloud2
+    from tf2_msgs.msg import TFMessage
+
+    rospy = roscore.rospy
+    odometry = Odometry(rospy)
+    paths, maps, tfs = [], [], []
+    subs = [
+        rospy.Subscriber(PATH_TOPIC, nav_msgs_types()[1], paths.append),
+        rospy.Subscriber(MAP_TOPIC, PointCloud2, maps.append),
+        rospy.Subscriber("/tf", TFMessage, tfs.append),
+    ]
     out = tmp_path / "live"
     with node(roscore, out, "--points-topic", "/points_raw") as p:
         wait_until(lambda: odometry.sub.get_num_connections() > 0, 20, "odometry connection")
@@ -538,9 +563,14 @@ def test_played_bag_gives_legofn_run_odometry_without_drops(roscore, orchard, tm
         )
         assert play.returncode == 0, play.stderr
         wait_until(lambda: len(odometry.messages) >= FRAMES, 30, "the last odometry")
-        ok, message = save(roscore.rospy)
+        ok, message = save(rospy)
         assert ok, message
         summary = yaml.safe_load((out / "summary.json").read_text())
+        # The save republishes the path and the map as saved.
+        wait_until(lambda: paths and len(paths[-1].poses) == FRAMES, 20, "the full path")
+        wait_until(lambda: maps, 20, "the map")
+    for sub in subs:
+        sub.unregister()
     assert p.returncode == 0, p.log  # Ctrl-C: saved again and exited cleanly
 
     assert summary["scans_received"] == FRAMES
@@ -556,6 +586,23 @@ def test_played_bag_gives_legofn_run_odometry_without_drops(roscore, orchard, tm
     saved = np.loadtxt(out / "poses_kitti.txt").reshape(-1, 3, 4)[:, :, 3]
     saved_ate_m = np.sqrt(np.mean(np.sum((saved - expected) ** 2, axis=1)))
     assert ate_m < 0.01 and saved_ate_m < 0.01
+    path_xyz = [[q.pose.position.x, q.pose.position.y, q.pose.position.z] for q in paths[-1].poses]
+    np.testing.assert_allclose(path_xyz, saved, atol=1e-6)
+    assert paths[-1].header.frame_id == "map"
+    tf = [t for msg in tfs for t in msg.transforms]
+    assert len(tf) == FRAMES and {(t.header.frame_id, t.child_frame_id) for t in tf} == {
+        ("map", "rslidar")
+    }
+    tf_xyz = [[t.transform.translation.x, t.transform.translation.y, t.transform.translation.z]
+              for t in tf]  # fmt: skip
+    np.testing.assert_allclose(tf_xyz, odometry.positions())
+    cloud = maps[-1]
+    map_xyz = np.frombuffer(cloud.data, dtype="<f4").reshape(-1, 3)
+    assert cloud.header.frame_id == "map" and cloud.width == len(map_xyz) > 1000
+    assert np.isfinite(map_xyz).all()
+    # The map lies along the driven path: most points within 40 m of it.
+    near = np.linalg.norm(map_xyz[::50, None, :2] - saved[None, :, :2], axis=2).min(axis=1) < 40
+    assert near.mean() > 0.9
     final = yaml.safe_load((out / "summary.json").read_text())
     assert final["frames"] == FRAMES
     lat = final["latency_ms"]

@@ -259,6 +259,7 @@ class LiveRun:
                     request.error = self.failed or "no scan processed yet: nothing to save"
                 else:
                     request.result = self._run.snapshot(self._extra_summary())
+                    self._after_scan({}, flush=True)  # subscribers see what was saved
             except LegofnError as e:
                 request.error = str(e)
             request.done.set()
@@ -357,21 +358,23 @@ class LiveRun:
         info = seen.get("info", {})
         self._after_scan(info)
 
-    def _after_scan(self, info: dict) -> None:
+    def _after_scan(self, info: dict, flush: bool = False) -> None:
         """Copies what the publisher thread needs (the pipeline is only touched here): the path
-        right after a loop optimisation, else at most once a second as keyframes come; the map
-        at most once a second; the loops when one was tried. Path and map only while someone
-        subscribes (they are latched: a new subscriber gets the next one within a second)."""
+        right after a loop optimisation, else at most once a second; the map at most once a
+        second after new keyframes; the loops when one was tried; everything on `flush` (a
+        save). Path and map only while someone subscribes (they are latched, and a new
+        subscriber gets the next one within a second)."""
         pipeline = self._run.pipeline
-        loop_closed = bool(info.get("loop_closed"))
+        loop_closed = bool(info.get("loop_closed")) or flush
         keyframe = bool(info.get("is_keyframe")) or loop_closed
         self._map_dirty |= keyframe
-        self._path_dirty |= keyframe
+        self._path_dirty = True
         now = time.monotonic()
         updates: dict[str, object] = {}
         poses = None
         wanted = self._outputs.wanted
         path_due = loop_closed or now - self._last_path_s >= PATH_PERIOD_S
+        map_due = flush or now - self._last_map_s >= MAP_PERIOD_S
         if self._path_dirty and path_due and wanted("path"):
             self._last_path_s, self._path_dirty = now, False
             poses = pipeline.trajectory()
@@ -383,7 +386,7 @@ class LiveRun:
                 poses = pipeline.trajectory() if poses is None else poses
                 segments = [[poses[e["query"]][:3, 3], poses[e["match"]][:3, 3]] for e in accepted]
                 updates["loops"] = np.array(segments).reshape(-1, 2, 3)
-        if self._map_dirty and now - self._last_map_s >= MAP_PERIOD_S and wanted("map"):
+        if self._map_dirty and map_due and wanted("map"):
             self._last_map_s, self._map_dirty = now, False
             updates["map"] = pipeline.map()
         if updates:
