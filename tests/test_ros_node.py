@@ -487,11 +487,16 @@ def write_bag(seq, path: Path, topic: str = "/points_raw") -> list[float]:
 
 
 @contextlib.contextmanager
-def node(roscore, out: Path, *extra: str):
+def node(roscore, out: Path, *extra: str, command=None):
+    """`legofn ros --sensor rs16 --out OUT EXTRA...` (or `command`) until the node's save
+    service is up; stopped with SIGINT (then SIGKILL) at the end."""
     log_path = out.parent / f"{out.name}.log"
+    command = command or [
+        sys.executable, "-m", "legofn", "ros", "--sensor", "rs16", "--out", str(out), *extra
+    ]  # fmt: skip
     with open(log_path, "w") as log:
         p = subprocess.Popen(
-            [sys.executable, "-m", "legofn", "ros", "--sensor", "rs16", "--out", str(out), *extra],
+            command,
             env=roscore.env,
             stdout=log,
             stderr=subprocess.STDOUT,
@@ -634,7 +639,10 @@ def test_bad_messages_are_skipped_and_the_node_stays_up(roscore, orchard, tmp_pa
     odometry = Odometry(rospy)
     pub = rospy.Publisher("/velodyne_points", PointCloud2, queue_size=20)
     out = tmp_path / "live"
-    with node(roscore, out, "--points-topic", "/velodyne_points", "__name:=legofn_bad") as p:
+    # Through the launch file, as on a robot.
+    launch = ["roslaunch", str(ROOT / "ros" / "legofn.launch"), "sensor:=rs16",
+              "points_topic:=/velodyne_points", f"out:={out}"]  # fmt: skip
+    with node(roscore, out, command=launch) as p:
         wait_until(lambda: pub.get_num_connections() > 0, 20, "the node's subscription")
         wait_until(lambda: odometry.sub.get_num_connections() > 0, 20, "odometry connection")
         messages = [
@@ -652,11 +660,11 @@ def test_bad_messages_are_skipped_and_the_node_stays_up(roscore, orchard, tmp_pa
         wait_until(lambda: len(odometry.messages) >= 3, 30, "three odometry messages")
         ok, message = save(rospy)
         assert ok and "saved 3 scans" in message, message
-        kill = subprocess.run(["rosnode", "kill", "/legofn_bad"], env=roscore.env,
+        kill = subprocess.run(["rosnode", "kill", "/legofn"], env=roscore.env,
                               capture_output=True, text=True, timeout=30)  # fmt: skip
         assert kill.returncode == 0, kill.stderr
-        p.wait(30)
-    assert p.returncode == 0, p.log
+        p.wait(30)  # the node is required: roslaunch ends with it
+    assert p.returncode == 0 and "process has finished cleanly" in p.log, p.log
     stamps = [m.header.stamp.to_sec() for m in odometry.messages]
     assert stamps == pytest.approx([STAMP0_S, STAMP0_S + 0.4, STAMP0_S + 0.5])
     summary = yaml.safe_load((out / "summary.json").read_text())
