@@ -176,6 +176,8 @@ class LiveRun:
         """Writes the run folder (from any thread); returns (success, message)."""
         request = _Save()
         self._saves.append(request)
+        if not self._worker.is_alive():  # not started, or closed: nothing runs meanwhile
+            self._serve_saves(force=True)
         if not request.done.wait(timeout_s):
             return False, f"save timed out after {timeout_s:.0f} s"
         if request.error:
