@@ -212,17 +212,6 @@ def test_live_reads_ring_and_point_time_of_each_driver_layout(tmp_path, layout):
     assert [(s, f) for s, f, _ in outputs.poses] == [(STAMP0_S, "os_sensor")]
 
 
-def test_voxelise_keeps_one_point_per_voxel():
-    from legofn.ros.live import voxelise
-
-    rng = np.random.default_rng(1)
-    points = rng.uniform(-3, 3, (5000, 3))
-    kept = voxelise(points, 0.5)
-    keys = np.floor(points / 0.5)
-    assert len(kept) == len(np.unique(keys, axis=0))
-    assert len(np.unique(np.floor(kept.astype(np.float64) / 0.5), axis=0)) == len(kept)
-
-
 def test_live_auto_sensor_starts_the_pipeline_from_the_first_usable_scans(tmp_path):
     from legofn.ros.live import LiveRun
 

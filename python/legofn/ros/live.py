@@ -30,7 +30,6 @@ from legofn.runner import RunLoop, RunOptions
 AUTO_SENSOR_SCANS = 3  # `--sensor auto` looks at the first scans before the pipeline starts
 MAP_PERIOD_S = 1.0  # the map is republished at most this often
 PATH_PERIOD_S = 1.0  # and the path, except right after a loop optimisation
-MAP_VOXEL_M = 0.2  # and thinned to one point per voxel of this size
 SAVE_WAIT_S = 1.0  # a save lets queued scans through first, but waits no longer than this
 QUEUE_SIZE = 10  # scans waiting for the pipeline (1 s of a 10 Hz sensor)
 
@@ -53,23 +52,9 @@ class Outputs(Protocol):
 
     def odometry(self, scan: Scan, T_map_lidar: np.ndarray) -> None: ...  # and TF
     def path(self, stamps_s: np.ndarray, T_map_lidar: np.ndarray) -> None: ...
-    def map(self, points: np.ndarray) -> None: ...  # (N, 3) float32, voxelised
+    def map(self, points: np.ndarray) -> None: ...  # (N, 3) float32, map_voxel_m apart
     def loops(self, segments: np.ndarray) -> None: ...  # (K, 2, 3) query, match positions
     def wanted(self, name: str) -> bool: ...  # does anyone listen to "path", "map" or "loops"
-
-
-def voxelise(points: np.ndarray, voxel_m: float) -> np.ndarray:
-    """One point (the first) per occupied voxel, as float32."""
-    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    if len(points) == 0:
-        return points.astype(np.float32)
-    keys = np.floor(points / voxel_m).astype(np.int64)
-    keys -= keys.min(axis=0)
-    size = keys.max(axis=0) + 1
-    # One integer per voxel: a 1-D unique is ~10x faster than np.unique(axis=0).
-    flat = (keys[:, 0] * size[1] + keys[:, 1]) * size[2] + keys[:, 2]
-    _, first = np.unique(flat, return_index=True)
-    return points[np.sort(first)].astype(np.float32)
 
 
 def _with_array_data(cloud) -> object:
@@ -411,7 +396,7 @@ class LiveRun:
                     if name == "path":
                         self._outputs.path(*value)
                     elif name == "map":
-                        self._outputs.map(voxelise(value, MAP_VOXEL_M))
+                        self._outputs.map(np.asarray(value, dtype=np.float32).reshape(-1, 3))
                     else:
                         self._outputs.loops(value)
                 except Exception as e:  # a transport error must not stop the node
