@@ -21,7 +21,8 @@ import pytest
 import yaml
 from legofn.runner import RunOptions
 
-ROOT = Path(__file__).resolve().parents[1]
+# The checkout: the first folder above this file with a pyproject.toml.
+ROOT = next(d for d in Path(__file__).resolve().parents if (d / "pyproject.toml").is_file())
 STAMP0_S = 1_700_000_000.0
 FRAMES = 60  # 6 s of a 10 Hz rs16
 RS16_ANGLES_DEG = np.arange(-15.0, 16.0, 2.0)
