@@ -12,6 +12,7 @@ import json
 import resource
 import sys
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,13 +26,15 @@ from legofn.io._atomic import atomic_open
 LOOP_FIELDS = ["query", "match", "method", "fitness", "inliers", "accepted", "reason", "time_ms"]
 # loops_poses.csv, one row per loops.csv row (same order): the registered T_match_query as KITTI's
 # row-major 3x4, and for accepted loops the loop factor's standard deviations (sqrt of the
-# diagonal of the inverse information, rx ry rz in rad, tx ty tz in m; 0 when not accepted).
+# diagonal of the inverse information, rx ry rz in rad, tx ty tz in m; 0 when not accepted),
+# and the gate that decided it (rule: accepted, fitness, overlap, slid, odometry, ambiguous, ...).
 LOOP_POSE_FIELDS = [
     "query",
     "match",
     "accepted",
     *[f"T{r}{c}" for r in range(3) for c in range(4)],
     *[f"sigma_{a}" for a in ("rx", "ry", "rz", "tx", "ty", "tz")],
+    "rule",
 ]
 
 
@@ -130,9 +133,8 @@ def write_loop_poses_csv(path: Path, events: list[dict]) -> None:
         values = [f"{v:.9g}" for v in T[:3, :4].reshape(-1)]
         sigmas = [f"{v:.6g}" for v in _loop_sigmas(e.get("information"))]
         accepted = "1" if e["accepted"] else "0"
-        rows.append(
-            ",".join([str(int(e["query"])), str(int(e["match"])), accepted, *values, *sigmas])
-        )
+        ids = [str(int(e["query"])), str(int(e["match"])), accepted]
+        rows.append(",".join([*ids, *values, *sigmas, str(e.get("rule", ""))]))
     atomic_write_text(path, "\n".join(rows) + "\n")
 
 
@@ -263,6 +265,8 @@ class RunLoop:
             "path_length_m": round(path_length(poses), 3),
             "loops_tried": len(events),
             "loops_accepted": sum(bool(e["accepted"]) for e in events),
+            # Candidates by the gate that decided them (loops_poses.csv's rule column).
+            "loop_rules": dict(Counter(str(e.get("rule", "")) for e in events)),
             "degenerate_scans": state.degenerate_scans,
             # Heading taken from the motion model (bare ground, no structure in range).
             "heading_weak_scans": state.heading_weak_scans,

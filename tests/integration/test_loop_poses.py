@@ -70,3 +70,17 @@ def test_loop_errors_recover_the_registration_error_written_to_loops_poses(tmp_p
     # Registered 3 m ahead of scan 4, truly 2.7 m behind it: 5.7 m off.
     assert abs(every[1]["reg_m"] - 5.7) < 1e-6
     assert "accepted" in le.report("run", rows)
+
+
+def test_loops_poses_names_the_rule_of_every_candidate(tmp_path):
+    from legofn.runner import write_loop_poses_csv
+
+    events = [
+        {"query": 9, "match": 1, "accepted": True, "rule": "accepted", "T_match_query": np.eye(4)},
+        {"query": 12, "match": 2, "accepted": False, "rule": "fitness"},
+    ]
+    path = tmp_path / "loops_poses.csv"
+    write_loop_poses_csv(path, events)
+    with path.open() as f:
+        rows = list(csv.DictReader(f))
+    assert [r["rule"] for r in rows] == ["accepted", "fitness"]
