@@ -127,6 +127,7 @@ mapping:
   convergence_translation_m: 0.0005
   degeneracy_eigenvalue: 10.0
   edge_linearity: 3.0
+  edge_weight: 0.01
   huber_delta_m: 0.1
   keyframes:
     angle_rad: 0.2

@@ -163,9 +163,13 @@ Correspondences find_all(const PointCloud& edge_lidar, const PointCloud& surf_li
 
 NormalEquations linearise(const Correspondences& c, const Pose& T, const MappingConfig& config) {
   NormalEquations eq;
+  // sqrt on both J and r: the information (J^T J) scales by edge_weight, and the Huber test
+  // sees the weighted residual.
+  const double edge_scale = std::sqrt(std::max(config.edge_weight, 0.0));
   for (const Correspondence& e : c.edge) {
     const Vec3 pw = T * e.p_lidar;
-    eq.add(e.P * point_jacobian(pw, T.translation()), e.P * (pw - e.point_m), config.huber_delta_m);
+    eq.add(edge_scale * e.P * point_jacobian(pw, T.translation()),
+           edge_scale * e.P * (pw - e.point_m), config.huber_delta_m);
   }
   for (const Correspondence& s : c.surf) {
     const Vec3 pw = T * s.p_lidar;

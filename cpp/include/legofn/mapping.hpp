@@ -20,6 +20,16 @@ struct MappingConfig {
   double max_plane_residual_m = 0.2;     ///< every neighbour this close to the fitted plane
   double edge_linearity = 3.0;           ///< neighbours form a line when l0 > ratio * l1
   double huber_delta_m = 0.1;            ///< residuals beyond this are down-weighted
+  /// Information of a point-to-line (edge) match relative to a point-to-plane one. Edges in an
+  /// orchard are silhouettes (trunk flanks, crown outlines): occlusion boundaries whose place on
+  /// the object moves with the viewpoint, and the sub-map's were laid down from earlier, trailing
+  /// viewpoints, so matching them pulls each scan back towards the keyframes: towards zero
+  /// motion. Surfaces (crowns, trunk faces, ground) are fixed in the world. Measured on a
+  /// simulated straight 29 m drive between tree rows (rs16, 300 sweeps, seed 0), Sim(3) scale at
+  /// weight 9 / 1 / 0.09 / 0.01 / 1e-4: 1.0143 / 1.0080 / 1.0013 / 1.0005 / 1.0002 noise-free,
+  /// 1.0050 at 1 and 1.0016 at 0.01 with the default realism (end-to-end distance ratio 0.9957
+  /// and 1.0000). 0.01 keeps the edges as a weak constraint for scenes with few surfaces.
+  double edge_weight = 0.01;
   /// Directions of J^T J (unit-weight residuals) with an eigenvalue below this are frozen
   /// (LOAM's test), on unit-free equations: rotations times the matches' RMS distance from the
   /// sensor, so an eigenvalue counts matches for rotations as for translations (LOAM mixed m
