@@ -1,0 +1,72 @@
+"""Scale: the estimated path is as long as the driven one. Simulated rs16 (16 beams), default
+realism (bumpy rough ground with grass, porous crowns, wind, range noise, motion distortion),
+between tree rows, loop closure off so that the odometry and mapping are what is measured.
+
+Sequences scored elsewhere came out 0.3-0.8 % short (Sim(3) scale 1.003-1.008). The cause found
+here: mapping matched silhouette edges (trunk flanks, crown outlines) against sub-map edges laid
+down from earlier viewpoints; a silhouette's place on the object moves with the viewer, so those
+matches pulled each scan back towards the keyframes (MappingConfig::edge_weight)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from legofn.pipeline import Pipeline
+from legofn.sim import scenarios, simulate
+from legofn.sim.orchard import Block
+
+# Path length over poses 2 s apart (every 20th sweep): the per-sweep jitter of a few cm would
+# otherwise add its own length (~1 % over 0.1 m steps) to the estimate.
+STEP_SWEEPS = 20
+TOLERANCE = 0.001  # 0.1 % of the path
+
+
+def _straight() -> scenarios.Plan:
+    """A 60 m block of six rows, driven straight down the middle aisle at 1 m/s."""
+    b = Block(6, 60.0)
+    return scenarios.Plan([b], b.aisle(3, True, x_from=2.0, x_to=58.0), 1.0, people=0)
+
+
+def _length_m(poses: np.ndarray) -> float:
+    p = poses[::STEP_SWEEPS, :3, 3]
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+
+def _length_ratio(scenario: str, seed: int, frames: int) -> tuple[float, float]:
+    """(estimated / true path length, true path length in m)."""
+    mp = pytest.MonkeyPatch()
+    mp.setitem(scenarios.SCENARIOS, "straight_path_length_test", _straight)
+    try:
+        seq = simulate(scenario, sensor="rs16", seed=seed, frames=frames)
+    finally:
+        mp.undo()
+    pipeline = Pipeline({"loop": {"method": "none"}}, sensor="rs16")
+    for points, t_s, point_times in zip(seq.scans, seq.times, seq.point_times, strict=True):
+        pipeline.process(points[:, :3], float(t_s), time=point_times)
+    est, gt = np.asarray(pipeline.trajectory()), np.asarray(seq.poses)
+    assert est.shape == gt.shape
+    return _length_m(est) / _length_m(gt), _length_m(gt)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_straight_drive_between_rows_keeps_its_length(seed):
+    """300 sweeps, 29 m. Measured (seeds 0-2): 0.9992, 0.9992, 1.0004 (Sim(3) scale 1.0016,
+    1.0001, 1.0012); with edges weighted as planes (edge_weight 1) 0.9963, 0.9917, 0.9956
+    (Sim(3) scale 1.0046, 1.0078, 1.0057)."""
+    ratio, true_m = _length_ratio("straight_path_length_test", seed, 300)
+    assert true_m > 25.0
+    assert abs(ratio - 1.0) < TOLERANCE, f"seed {seed}: estimated / true length {ratio:.5f}"
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the demo loop (15 m rows, headland turns) still comes out 0.2-0.6 % short "
+    "(0.9942 / 0.9977 / 0.9945, seeds 0-2; 0.9965 / 0.9935 / 0.9967 noise-free), in the aisles "
+    "as well as in the turns, while 60 m rows keep it: a cause not yet found",
+)
+@pytest.mark.parametrize("seed", [0])
+def test_loop_between_rows_keeps_its_length(seed):
+    """The demo scene: out in aisle 2, back in aisle 3, into aisle 2 again (540 sweeps, 66 m)."""
+    ratio, true_m = _length_ratio("demo", seed, None)
+    assert true_m > 60.0
+    assert abs(ratio - 1.0) < TOLERANCE, f"seed {seed}: estimated / true length {ratio:.5f}"
