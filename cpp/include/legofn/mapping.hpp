@@ -25,10 +25,14 @@ struct MappingConfig {
   /// the object moves with the viewpoint, and the sub-map's were laid down from earlier, trailing
   /// viewpoints, so matching them pulls each scan back towards the keyframes: towards zero
   /// motion. Surfaces (crowns, trunk faces, ground) are fixed in the world. Measured on a
-  /// simulated straight 29 m drive between tree rows (rs16, 300 sweeps, seed 0), Sim(3) scale at
-  /// weight 9 / 1 / 0.09 / 0.01 / 1e-4: 1.0143 / 1.0080 / 1.0013 / 1.0005 / 1.0002 noise-free,
-  /// 1.0050 at 1 and 1.0016 at 0.01 with the default realism (end-to-end distance ratio 0.9957
-  /// and 1.0000). 0.01 keeps the edges as a weak constraint for scenes with few surfaces.
+  /// simulated straight 29 m drive between tree rows (rs16, 300 sweeps), Sim(3) scale:
+  /// noise-free, seed 0, weight 9 / 1 / 0.09 / 0.01 / 1e-4: 1.0143 / 1.0080 / 1.0013 / 1.0005 /
+  /// 1.0002; seeds 0-2 at 1 and 0.01: 1.0080, 1.0064, 1.0052 and 1.0005, 1.0002, 0.9995; default
+  /// realism: 1.0046, 1.0078, 1.0057 and 1.0016, 1.0001, 1.0012 (path length over 2 s steps
+  /// 0.9963, 0.9917, 0.9956 and 0.9992, 0.9992, 1.0004). Ground matches are not the cause
+  /// here: leaving them out of mapping, or restricting them to (z, roll, pitch), moved the scale
+  /// by at most 0.0004 (seed 0 at weight 1, both realisms). 0.01 keeps the edges as a weak
+  /// constraint for scenes with few surfaces.
   double edge_weight = 0.01;
   /// Directions of J^T J (unit-weight residuals) with an eigenvalue below this are frozen
   /// (LOAM's test), on unit-free equations: rotations times the matches' RMS distance from the
