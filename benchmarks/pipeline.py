@@ -1,6 +1,6 @@
 """Pipeline benchmark: scans/s, CPU occupancy, peak RSS and ATE of `legofn run --loop none`,
 `--loop icp`, `--loop fn` and KISS-ICP on the same simulated rs16 and hdl64 sequences, in one
-run, with the ratios to KISS-ICP and the issue's goals checked (>= 2x KISS-ICP's scans/s on
+run, with the ratios to KISS-ICP and the speed goals checked (>= 2x KISS-ICP's scans/s on
 16 beams, >= 1x on 64, at lower ATE). Also reports time per scan over the first and last fifth.
 
     .venv/bin/python benchmarks/pipeline.py                   # 600-scan rs16 + hdl64 sequences
@@ -51,7 +51,7 @@ def ensure_kiss_icp() -> None:
 
 
 def sequence_specs(frames: int | None, long: bool) -> dict[str, dict]:
-    if long:  # the whole of scene2: the issue's 4600-scan flatness run
+    if long:  # the whole of scene2: the 4600-scan flatness run
         return {"rs16-orchard-long": dict(scenario="scene2", sensor="rs16", frames=frames)}
     return {
         "rs16-orchard": dict(scenario="scene2", sensor="rs16", frames=frames),
@@ -171,7 +171,7 @@ def table(rows: list[dict]) -> str:
 
 
 def goals(rows: list[dict], long: bool) -> list[str]:
-    """The issue's goals, one line each: PASS/FAIL with the numbers behind it."""
+    """The speed goals, one line each: PASS/FAIL with the numbers behind it."""
     out = []
     for r in rows:
         if not r["ok"] or r["method"] == "kiss-icp":

@@ -49,7 +49,7 @@ def test_loop_errors_recover_the_registration_error_written_to_loops_poses(tmp_p
     ]  # fmt: skip
     write_loops_csv(tmp_path / "loops.csv", events)
     write_loop_poses_csv(tmp_path / "loops_poses.csv", events)
-    # loops.csv keeps the header exactly; the poses go to the companion file.
+    # loops.csv keeps its documented header exactly; the poses go to the companion file.
     with (tmp_path / "loops.csv").open() as f:
         assert next(csv.reader(f)) == LOOP_FIELDS
     # The optimised trajectory puts scan 9 exactly where the loop says.

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import sim_oracle
 from legofn.errors import InputError
 from legofn.sensors import load_preset
 from legofn.sim import raycast, scenarios, simulate, write_kitti
@@ -78,15 +79,15 @@ def test_porous_crown_returns_from_inside_and_lets_beams_through():
     assert np.mean(porous.label[inside] != CANOPY) > 0.05  # some beams pass through
 
 
-def test_cpp_and_numpy_ray_casters_agree_on_a_scene():
+def test_cpp_ray_caster_agrees_with_the_numpy_oracle():
     seq = simulate("demo", seed=0, frames=1, stride=150, realism="off")
     sc = seq.scene
     rays = raycast.SensorRays.from_preset(load_preset("rs16"))
     rot, pos = seq.trajectory.pose(seq.times[0] + rays.column_time_s)
     prims = [sc.cylinders, sc.boxes, sc.crowns]
     hits = [
-        raycast.cast(prims, sc.ground, rays, pos, rot, np.random.default_rng(0), False, backend=b)
-        for b in ("cpp", "numpy")
+        cast(prims, sc.ground, rays, pos, rot, np.random.default_rng(0), False)
+        for cast in (raycast.cast, sim_oracle.cast_numpy)
     ]
     fin = [np.isfinite(h.range_m) for h in hits]
     assert np.mean(fin[0] == fin[1]) > 0.999 and fin[0].sum() > 10000

@@ -13,13 +13,8 @@ import dataclasses
 import numpy as np
 
 from legofn.sensors import SensorPreset
-
-try:  # the C++ ray caster; the numpy one below is the reference and the fallback
-    from legofn._core import sim_cast_sweep as _core_cast
-except ImportError:  # pragma: no cover - only without a built extension
-    _core_cast = None
 from legofn.sim.ground import Ground
-from legofn.sim.scene import BOX, CYLINDER, ELLIPSOID, GROUND, Prims
+from legofn.sim.scene import GROUND, Prims
 
 
 @dataclasses.dataclass
@@ -68,110 +63,6 @@ class Hits:
     foliage: np.ndarray
 
 
-def _intersect(p: Prims, idx: np.ndarray, o: np.ndarray, d: np.ndarray, rng, porous: bool):
-    """Entry range (inf for a miss) and surface normal of rays o + t d with primitives idx."""
-    c, s, yaw = p.center[idx], p.size[idx], p.yaw_rad[idx]
-    inf = np.full(len(idx), np.inf)
-    if p.kind == CYLINDER:
-        ox, oy = o[:, 0] - c[:, 0], o[:, 1] - c[:, 1]
-        a = d[:, 0] ** 2 + d[:, 1] ** 2
-        b = ox * d[:, 0] + oy * d[:, 1]
-        cc = ox * ox + oy * oy - s[:, 0] ** 2
-        disc = b * b - a * cc
-        ok = (disc > 0) & (a > 1e-12) & (cc > 0)
-        t = np.where(ok, (-b - np.sqrt(np.where(ok, disc, 0))) / np.where(a > 1e-12, a, 1), np.inf)
-        z = o[:, 2] + t * d[:, 2]
-        t = np.where((t > 0) & (z >= c[:, 2]) & (z <= c[:, 2] + s[:, 2]), t, np.inf)
-        n = np.stack([ox + t * d[:, 0], oy + t * d[:, 1], np.zeros(len(t))], 1)
-        return t, n
-    cy, sy = np.cos(yaw), np.sin(yaw)
-    rel = o - c
-    lo = np.stack([cy * rel[:, 0] + sy * rel[:, 1], -sy * rel[:, 0] + cy * rel[:, 1], rel[:, 2]], 1)
-    ld = np.stack([cy * d[:, 0] + sy * d[:, 1], -sy * d[:, 0] + cy * d[:, 1], d[:, 2]], 1)
-    if p.kind == BOX:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv = 1.0 / np.where(np.abs(ld) > 1e-12, ld, 1e-12)
-            t1, t2 = (-s - lo) * inv, (s - lo) * inv
-        tn, tf = np.minimum(t1, t2), np.maximum(t1, t2)
-        axis = np.argmax(tn, 1)
-        tmin, tmax = tn.max(1), tf.min(1)
-        t = np.where((tmin > 0) & (tmax >= tmin), tmin, inf)
-        nl = np.zeros_like(lo)
-        rows = np.arange(len(t))
-        nl[rows, axis] = -np.sign(ld[rows, axis])
-        n = np.stack([cy * nl[:, 0] - sy * nl[:, 1], sy * nl[:, 0] + cy * nl[:, 1], nl[:, 2]], 1)
-        return t, n
-    assert p.kind == ELLIPSOID
-    uo, ud = lo / s, ld / s
-    a = np.sum(ud * ud, 1)
-    b = np.sum(uo * ud, 1)
-    cc = np.sum(uo * uo, 1) - 1
-    disc = b * b - a * cc
-    ok = disc > 0
-    sq = np.sqrt(np.where(ok, disc, 0))
-    t_in, t_out = (-b - sq) / a, (-b + sq) / a
-    t = np.where(ok & (t_in > 0), t_in, np.inf)
-    g = (uo + np.where(np.isfinite(t), t, 0)[:, None] * ud) / s
-    n = np.stack([cy * g[:, 0] - sy * g[:, 1], sy * g[:, 0] + cy * g[:, 1], g[:, 2]], 1)
-    dens = p.density_per_m[idx]
-    if porous and np.any(dens > 0):
-        # Beer-Lambert foliage: the free path inside the crown is exponential with mean
-        # 1/density; beams that leave the crown before meeting a leaf pass through.
-        depth = rng.exponential(1.0, len(idx)) / np.maximum(dens, 1e-6)
-        tp = np.maximum(t_in, 0) + depth
-        tp = np.where(ok & (t_out > 0) & (tp < t_out), tp, np.inf)
-        leaf = rng.normal(size=(len(idx), 3))  # a leaf's orientation is random
-        leaf *= -np.sign(np.sum(leaf * d, 1))[:, None]
-        vol = dens > 0
-        t = np.where(vol, tp, t)
-        n = np.where(vol[:, None], leaf, n)
-    return t, n
-
-
-def _candidates(
-    p: Prims, sensor: SensorRays, origin: np.ndarray, yaw: float, pad
-) -> tuple[np.ndarray, np.ndarray]:
-    """(primitive index, flat ray index) pairs whose range-image windows may contain a hit."""
-    tilt_rad, yaw_pad_rad, travel_m = pad
-    rows, cols = sensor.shape
-    cxy, r_xy, z_lo, z_hi = p.bounds()
-    v = cxy - origin[:2]
-    dist = np.hypot(v[:, 0], v[:, 1])
-    r_pad = r_xy + travel_m + 0.05
-    keep = dist - r_pad < sensor.max_range_m
-    near = dist <= r_pad + 1e-3
-    az = np.arctan2(v[:, 1], v[:, 0]) - yaw
-    half = np.where(near, np.pi, np.arcsin(np.clip(r_pad / np.maximum(dist, 1e-9), 0, 1)))
-    half = half + yaw_pad_rad + tilt_rad * (1 + np.tan(np.abs(sensor.elevation_rad).max()))
-    d_near = np.maximum(dist - r_pad, 0.05)
-    d_far = dist + r_pad
-    zl, zh = z_lo - origin[2] - travel_m, z_hi - origin[2] + travel_m
-    el_lo = np.arctan2(zl, np.where(zl < 0, d_near, d_far)) - tilt_rad
-    el_hi = np.arctan2(zh, np.where(zh > 0, d_near, d_far)) + tilt_rad
-    r0 = np.searchsorted(sensor.elevation_rad, el_lo)
-    r1 = np.searchsorted(sensor.elevation_rad, el_hi, side="right")
-    full = half >= np.pi
-    step = 2 * np.pi / cols
-    c0 = np.floor((np.pi - (az + half)) / step - 0.5).astype(np.int64)
-    nc = np.where(full, cols, np.minimum(np.ceil(2 * half / step).astype(np.int64) + 2, cols))
-    c0 = np.where(full, 0, c0)
-    nr = np.maximum(r1 - r0, 0)
-    count = np.where(keep, nc * nr, 0)
-    prim = np.repeat(np.arange(len(p)), count)
-    if len(prim) == 0:
-        return prim, prim, d_near
-    start = np.cumsum(count) - count
-    k = np.arange(len(prim)) - start[prim]
-    nr_p = nr[prim]
-    col = (c0[prim] + k // nr_p) % cols
-    row = r0[prim] + k % nr_p
-    return prim, row * cols + col, np.maximum(dist - r_pad, 0.0)
-
-
-# Primitives are cast nearest first; a farther band skips rays already stopped in front of it.
-_BANDS_M = (0.0, 5.0, 12.0, 30.0, np.inf)
-
-
 def cast(
     prims: list[Prims],
     ground: Ground,
@@ -180,21 +71,19 @@ def cast(
     rotations: np.ndarray,
     rng: np.random.Generator,
     porous: bool = True,
-    backend: str = "auto",
 ) -> Hits:
     """Casts every beam of one sweep; origins (cols, 3) and rotations (cols, 3, 3) are the
     sensor pose at each column's firing time (equal for all columns without motion distortion).
-
-    backend "cpp" (the default when legofn._core provides it) is about 5x faster than the
-    numpy reference "numpy"; both are exact, only the random leaf depths differ."""
-    if backend == "cpp" or (backend == "auto" and _core_cast is not None):
-        return _cast_cpp(prims, ground, sensor, origins, rotations, rng, porous)
-    return _cast_numpy(prims, ground, sensor, origins, rotations, rng, porous)
+    The C++ caster (legofn._core); tests/unit/sim_oracle.py holds the numpy reference it is
+    checked against."""
+    return _cast_cpp(prims, ground, sensor, origins, rotations, rng, porous)
 
 
 def _cast_cpp(prims, ground, sensor, origins, rotations, rng, porous) -> Hits:
+    from legofn._core import sim_cast_sweep
+
     rows, cols = sensor.shape
-    rng_m, set_, idx, cos_inc, foliage = _core_cast(
+    rng_m, set_, idx, cos_inc, foliage = sim_cast_sweep(
         [(p.kind, p.center, p.size, p.yaw_rad, p.density_per_m) for p in prims],
         ground.heights_m,
         float(ground.origin_xy_m[0]),
@@ -222,70 +111,4 @@ def _cast_cpp(prims, ground, sensor, origins, rotations, rng, porous) -> Hits:
         refl.reshape(shape),
         cos_inc.reshape(shape),
         foliage.reshape(shape).astype(bool),
-    )
-
-
-def _cast_numpy(prims, ground, sensor, origins, rotations, rng, porous) -> Hits:
-    rows, cols = sensor.shape
-    dirs = np.einsum("cij,rcj->rci", rotations, sensor.dirs).reshape(-1, 3)
-    orig = np.broadcast_to(origins[None], (rows, cols, 3)).reshape(-1, 3)
-    n_rays = rows * cols
-    rng_m = ground.intersect(orig, dirs, sensor.max_range_m)
-    label = np.full(n_rays, GROUND, dtype=np.uint32)
-    refl = np.full(n_rays, 0.25)
-    foliage = np.zeros(n_rays, dtype=bool)
-    gh = np.isfinite(rng_m)
-    normal = np.zeros((n_rays, 3))
-    normal[:, 2] = 1.0
-    if gh.any():
-        hp = orig[gh] + rng_m[gh, None] * dirs[gh]
-        normal[gh] = ground.normal(hp[:, 0], hp[:, 1])
-    mid = cols // 2
-    fwd = rotations[mid][:, 0]
-    yaw = float(np.arctan2(fwd[1], fwd[0]))
-    tilt = float(np.arccos(np.clip(rotations[:, 2, 2].min(), -1, 1)))
-    yaw_change = float(
-        np.abs(
-            np.angle(rotations[-1, 0, 0] + 1j * rotations[-1, 1, 0])
-            - np.angle(rotations[0, 0, 0] + 1j * rotations[0, 1, 0])
-        )
-        % (2 * np.pi)
-    )
-    yaw_change = min(yaw_change, 2 * np.pi - yaw_change)
-    travel = float(np.linalg.norm(origins[-1] - origins[0]))
-    pad = (tilt + 0.01, yaw_change + 0.01, travel)
-    cands = [_candidates(p, sensor, origins[mid], yaw, pad) if len(p) else None for p in prims]
-    for lo, hi in zip(_BANDS_M[:-1], _BANDS_M[1:], strict=True):
-        for p, cand in zip(prims, cands, strict=True):
-            if cand is None or len(cand[0]) == 0:
-                continue
-            pi, ri, d_near = cand
-            dn = d_near[pi]
-            sel = np.flatnonzero((dn >= lo) & (dn < hi))
-            sel = sel[dn[sel] < rng_m[ri[sel]]]
-            if len(sel) == 0:
-                continue
-            pi_s, ri_s = pi[sel], ri[sel]
-            t, n = _intersect(p, pi_s, orig[ri_s], dirs[ri_s], rng, porous and p.kind == ELLIPSOID)
-            hit = (t < rng_m[ri_s]) & (t >= sensor.min_range_m * 0.5)
-            pi_s, ri_s, t, n = pi_s[hit], ri_s[hit], t[hit], n[hit]
-            if len(ri_s) == 0:
-                continue
-            best = rng_m.copy()
-            np.minimum.at(best, ri_s, t)
-            win = t == best[ri_s]
-            pi_s, ri_s, t, n = pi_s[win], ri_s[win], t[win], n[win]
-            rng_m[ri_s] = t
-            label[ri_s] = p.label[pi_s]
-            refl[ri_s] = p.reflectivity[pi_s]
-            vol = porous and p.kind == ELLIPSOID
-            foliage[ri_s] = (p.density_per_m[pi_s] > 0) if vol else False
-            normal[ri_s] = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-    cos_inc = np.abs(np.sum(normal * dirs, 1))
-    return Hits(
-        rng_m.reshape(rows, cols),
-        label.reshape(rows, cols),
-        refl.reshape(rows, cols),
-        cos_inc.reshape(rows, cols),
-        foliage.reshape(rows, cols),
     )
