@@ -40,18 +40,41 @@ frontend:
 # points have support in the loop clouds of the latest submap_keyframes keyframes and many lie
 # where one of the free_space_keyframes latest keyframes' full scans saw through (a longer
 # return, or within no_return_max_range_m no return in the pixel and no_return_window_columns
-# neighbours each side); it is removed (with the edge/planar features within feature_radius_m)
-# from what enters the map and loop registration.
+# neighbours each side), or when at least strong_free_ratio of them lie in free space whatever
+# their support; it is removed (with the edge/planar features within feature_radius_m) from what
+# enters the map and loop registration. Free space is also kept as voxels (free_space_voxels,
+# dynamic/free_space_map.hpp): every keyframe's beams (one per free_space_ray_voxel_m of returns,
+# no-return beams traced no_return_ray_m) mark the free_space_voxel_m voxels they passed, stopping
+# free_space_hit_margin_m before their return and sparing voxels within
+# free_space_hit_inflation_voxels of their own scan's returns; a point is free when its voxel
+# (and with free_space_neighbours its six neighbours) was passed by one of the latest
+# free_space_window_keyframes keyframes since the last loop correction. final_pass: at the end of
+# the run the free space of all keyframes at their final poses judges every keyframe's clusters
+# again (final_max_points per keyframe; dynamic at final_min_free_ratio), and the map loses the
+# points within final_radius_m of what it found (a vehicle parked, then driven away).
 dynamic_removal:
   enabled: true
   feature_radius_m: 0.3
+  final_max_points: 6000
+  final_min_free_ratio: 0.5
+  final_pass: true
+  final_radius_m: 0.25
+  free_space_hit_inflation_voxels: 1
+  free_space_hit_margin_m: 0.4
   free_space_keyframes: 10
+  free_space_neighbours: true
+  free_space_ray_voxel_m: 0.2
+  free_space_voxel_m: 0.2
+  free_space_voxels: true
+  free_space_window_keyframes: 60
   max_support_ratio: 0.3
   min_cluster_points: 10
   min_free_ratio: 0.5
   no_return_max_range_m: 40.0
+  no_return_ray_m: 20.0
   no_return_window_columns: 1
   see_through_margin_m: 0.6
+  strong_free_ratio: 0.8
   submap_keyframes: 10
   support_radius_m: 0.3
 

@@ -24,6 +24,8 @@ py::dict frame_to_dict(const FrameResult& r) {
   times["loop"] = r.times.loop_ms;
   times["loop_registration"] = r.times.loop_registration_ms;
   times["pose_graph"] = r.times.pose_graph_ms;
+  times["dynamic"] = r.times.dynamic_ms;
+  times["free_space"] = r.times.free_space_ms;
   times["total"] = r.times.total_ms;
   py::dict d;
   d["T_world_lidar"] = Mat4(r.T_world_lidar.matrix());
@@ -230,7 +232,20 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(D, no_return_max_range_m)
       .LEGOFN_FIELD(D, min_cluster_points)
       .LEGOFN_FIELD(D, submap_keyframes)
-      .LEGOFN_FIELD(D, feature_radius_m);
+      .LEGOFN_FIELD(D, feature_radius_m)
+      .LEGOFN_FIELD(D, free_space_voxels)
+      .LEGOFN_FIELD(D, free_space_voxel_m)
+      .LEGOFN_FIELD(D, free_space_hit_margin_m)
+      .LEGOFN_FIELD(D, free_space_hit_inflation_voxels)
+      .LEGOFN_FIELD(D, free_space_neighbours)
+      .LEGOFN_FIELD(D, free_space_ray_voxel_m)
+      .LEGOFN_FIELD(D, no_return_ray_m)
+      .LEGOFN_FIELD(D, free_space_window_keyframes)
+      .LEGOFN_FIELD(D, strong_free_ratio)
+      .LEGOFN_FIELD(D, final_pass)
+      .LEGOFN_FIELD(D, final_min_free_ratio)
+      .LEGOFN_FIELD(D, final_radius_m)
+      .LEGOFN_FIELD(D, final_max_points);
   using P = PoseGraphConfig;
   py::class_<P>(m, "PoseGraphConfig")
       .def(py::init<>())
@@ -310,6 +325,7 @@ void bind_pipeline(py::module_& m) {
              return out;
            })
       .def("map", [](const Pipeline& self) { return to_array(self.map()); })
+      .def("finish", &Pipeline::finish, py::call_guard<py::gil_scoped_release>())
       .def("num_keyframes", [](const Pipeline& self) { return self.keyframes().size(); })
       .def("keyframe_scans",
            [](const Pipeline& self) {

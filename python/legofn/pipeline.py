@@ -86,8 +86,14 @@ class Pipeline:
         return np.asarray(self._pipeline.trajectory()).reshape(-1, 4, 4)
 
     def map(self) -> np.ndarray:
-        """(N, 3) map points in the world frame, from the corrected keyframe poses."""
+        """(N, 3) map points in the world frame, from the corrected keyframe poses; after
+        finish(), without what the final pass of dynamic-object removal found."""
         return np.asarray(self._pipeline.map()).reshape(-1, 3)
+
+    def finish(self) -> None:
+        """Ends the run: the final pass of dynamic-object removal over all keyframes at their
+        final poses (movers seen only by later keyframes). Call it before map()."""
+        self._pipeline.finish()
 
     def loop_events(self) -> list[dict]:
         """Every loop candidate registered: query, match, method, candidate, fitness, inliers,
@@ -107,11 +113,12 @@ class Pipeline:
 
     def removed_dynamic_points(self) -> list[tuple[int, np.ndarray]]:
         """(scan index, (N, 3) points in that scan's LiDAR frame) for every keyframe that lost
-        points to dynamic-object removal."""
-        return [
-            (int(i), np.asarray(p).reshape(-1, 3))
-            for i, p in self._pipeline.removed_dynamic_points()
-        ]
+        points to dynamic-object removal (online and, after finish(), the final pass), one
+        entry per scan in keyframe order."""
+        merged: dict[int, list[np.ndarray]] = {}
+        for i, p in self._pipeline.removed_dynamic_points():
+            merged.setdefault(int(i), []).append(np.asarray(p).reshape(-1, 3))
+        return [(i, np.concatenate(parts)) for i, parts in sorted(merged.items())]
 
     def resolved_config(self) -> dict:
         """The configuration in effect (defaults plus overrides) and the sensor name."""

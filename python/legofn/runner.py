@@ -210,6 +210,10 @@ def run_sequence(dataset, pipeline, options: RunOptions, resolved_config: dict) 
     if len(poses) == state.frames_done:
         write_poses_kitti(out / "poses_kitti.txt", poses)
         write_poses_tum(out / "poses_tum.txt", stamps, poses)
+    # The final pass of dynamic-object removal: movers the last keyframes saw leave the map.
+    t_finish = time.perf_counter()
+    pipeline.finish()
+    finish_s = time.perf_counter() - t_finish
     events = list(pipeline.loop_events())
     write_loops_csv(out / "loops.csv", events)
     write_loop_poses_csv(out / "loops_poses.csv", events)
@@ -228,6 +232,7 @@ def run_sequence(dataset, pipeline, options: RunOptions, resolved_config: dict) 
         "cpu_percent": round(100.0 * cpu / wall, 1) if wall > 0 else 0.0,
         "peak_rss_mb": round(usage1.ru_maxrss / 1024.0, 1),
         "scans_per_s": round(state.frames_done / wall, 2) if wall > 0 else 0.0,
+        "dynamic_final_pass_s": round(finish_s, 3),
         "path_length_m": round(path_length(poses), 3),
         "loops_tried": len(events),
         "loops_accepted": sum(bool(e["accepted"]) for e in events),

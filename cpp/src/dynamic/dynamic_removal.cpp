@@ -68,6 +68,28 @@ bool RangeLookup::seen_through(const Vec3& p, double margin_m, int window_column
   return true;
 }
 
+PointCloud RangeLookup::no_return_points(double range_m, int window_columns,
+                                         int column_stride) const {
+  PointCloud out;
+  if (!(range_m > 0.0)) return out;
+  const int rows = static_cast<int>(angles_rad_.size());
+  for (int row = 0; row < rows; ++row) {
+    const float* ranges = &range_[static_cast<std::size_t>(row) * columns_];
+    const double ce = std::cos(angles_rad_[row]), se = std::sin(angles_rad_[row]);
+    for (int col = 0; col < columns_; col += std::max(1, column_stride)) {
+      bool empty = true;
+      for (int dc = -window_columns; dc <= window_columns && empty; ++dc)
+        empty = ranges[(col + dc + columns_) % columns_] < 0.0f;
+      if (!empty) continue;
+      // The inverse of pixel(): azimuth = atan2(y, x) + pi over the column's centre.
+      const double azimuth = (col + 0.5) / columns_ * 2.0 * M_PI - M_PI;
+      out.emplace_back(range_m * ce * std::cos(azimuth), range_m * ce * std::sin(azimuth),
+                       range_m * se);
+    }
+  }
+  return out;
+}
+
 DynamicObjectFilter::DynamicObjectFilter(const SensorModel& sensor,
                                          const DynamicRemovalConfig& config)
     : sensor_(sensor), config_(config) {
@@ -78,12 +100,13 @@ DynamicObjectFilter::DynamicObjectFilter(const SensorModel& sensor,
 
 std::vector<bool> DynamicObjectFilter::find_dynamic(
     const PointCloud& points_lidar, const std::vector<int>& labels, const Pose& T_world_lidar,
-    const KdTree* submap_world_tree, const std::vector<PreviousView>& previous) const {
+    const KdTree* submap_world_tree, const std::vector<PreviousView>& previous,
+    const FreeSpaceMap* free_space, int min_stamp) const {
   if (labels.size() != points_lidar.size()) {
     throw InvalidInput("dynamic removal: one label per point is needed");
   }
   std::vector<bool> dynamic(points_lidar.size(), false);
-  if (!config_.enabled || previous.empty()) return dynamic;
+  if (!config_.enabled || (previous.empty() && !free_space)) return dynamic;
 
   std::vector<Pose> T_previous_lidar;
   for (const PreviousView& view : previous)
@@ -94,12 +117,13 @@ std::vector<bool> DynamicObjectFilter::find_dynamic(
   for (const int label : labels)
     if (label > 0) ++cluster_points[static_cast<std::size_t>(label)];
 
-  // A cluster is dynamic when supported <= max_support_ratio * points and seen_through >=
-  // min_free_ratio * points. Both votes stop counting once the verdict is certain (a partial
-  // count past the bound is a lower bound past it), so the verdicts are those of full counts,
-  // in any order and with any thread count: the support test rules out most static clusters
-  // after a third of their points, and only the remaining candidates pay for the free-space
-  // test through every earlier view (most of this stage's time when it ran on every point).
+  // A cluster is dynamic when seen_through >= strong_free_ratio * points, or supported <=
+  // max_support_ratio * points and seen_through >= min_free_ratio * points. Both votes stop
+  // counting once the verdict is certain (a partial count past the bound is a lower bound past it),
+  // so the verdicts are those of full counts, in any order and with any thread count: the support
+  // test rules out most static clusters after a third of their points, and only the remaining
+  // candidates pay for the free-space test through every earlier view (most of this stage's time
+  // when it ran on every point).
   const auto n = static_cast<std::ptrdiff_t>(points_lidar.size());
   // Inclusive bound: a point exactly at support_radius_m is support.
   const double support_sq =
@@ -139,11 +163,15 @@ std::vector<bool> DynamicObjectFilter::find_dynamic(
   count(
       seen,
       [&](int label, int c) {
-        return past_support(label, supported[static_cast<std::size_t>(label)]) ||
-               static_cast<double>(c) / cluster_points[static_cast<std::size_t>(label)] >=
-                   config_.min_free_ratio;
+        const double need = past_support(label, supported[static_cast<std::size_t>(label)])
+                                ? config_.strong_free_ratio
+                                : config_.min_free_ratio;
+        return static_cast<double>(c) / cluster_points[static_cast<std::size_t>(label)] >= need;
       },
       [&](std::size_t i) {
+        if (free_space && free_space->seen_through(T_world_lidar * points_lidar[i], min_stamp,
+                                                   config_.free_space_neighbours))
+          return true;
         for (std::size_t k = 0; k < previous.size(); ++k)
           if (previous[k].ranges.seen_through(
                   T_previous_lidar[k] * points_lidar[i], config_.see_through_margin_m,
@@ -158,7 +186,32 @@ std::vector<bool> DynamicObjectFilter::find_dynamic(
     if (cluster_points[l] < config_.min_cluster_points) continue;
     const double support = static_cast<double>(supported[l]) / cluster_points[l];
     const double free = static_cast<double>(seen[l]) / cluster_points[l];
-    dynamic[i] = support <= config_.max_support_ratio && free >= config_.min_free_ratio;
+    dynamic[i] = free >= config_.strong_free_ratio ||
+                 (support <= config_.max_support_ratio && free >= config_.min_free_ratio);
+  }
+  return dynamic;
+}
+
+std::vector<bool> find_dynamic_in_free_space(const PointCloud& points_world,
+                                             const std::vector<int>& labels,
+                                             const FreeSpaceMap& free_space, int min_cluster_points,
+                                             double min_free_ratio, bool neighbours) {
+  if (labels.size() != points_world.size())
+    throw InvalidInput("dynamic removal: one label per point is needed");
+  int max_label = 0;
+  for (const int label : labels) max_label = std::max(max_label, label);
+  std::vector<int> points(static_cast<std::size_t>(max_label) + 1, 0), seen(points.size(), 0);
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    if (labels[i] <= 0) continue;
+    const auto l = static_cast<std::size_t>(labels[i]);
+    ++points[l];
+    if (free_space.seen_through(points_world[i], 0, neighbours)) ++seen[l];
+  }
+  std::vector<bool> dynamic(labels.size(), false);
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    if (labels[i] <= 0) continue;
+    const auto l = static_cast<std::size_t>(labels[i]);
+    dynamic[i] = points[l] >= min_cluster_points && seen[l] >= min_free_ratio * points[l];
   }
   return dynamic;
 }

@@ -136,7 +136,7 @@ FrameResult Pipeline::process(const Scan& scan) {
   bool keyframe = false;
   {
     ScopedTimer timer(times.mapping_ms);
-    take_local_maps();
+    times.free_space_ms = take_local_maps();
     if (submap_) {
       const MappingConfig& mc = config_.mapping;
       const MappingResult m = match_scan_to_map(
@@ -164,7 +164,11 @@ FrameResult Pipeline::process(const Scan& scan) {
     int node = 0;
     {
       ScopedTimer timer(times.mapping_ms);
-      const ScanFeatures kept = remove_dynamic_objects(features, scan_index, T_world_lidar, result);
+      ScanFeatures kept;
+      {
+        ScopedTimer dynamic_timer(times.dynamic_ms);
+        kept = remove_dynamic_objects(features, scan_index, T_world_lidar, result);
+      }
       node = add_keyframe(kept, scan_index, scan.timestamp, T_world_lidar);
     }
     if (loop_closer_) {
@@ -176,6 +180,8 @@ FrameResult Pipeline::process(const Scan& scan) {
       if (accepted) {
         ScopedTimer timer(times.pose_graph_ms);
         result.loop_closed = update_graph();
+        // Free space traced at the poses before the correction no longer fits the map.
+        if (result.loop_closed) free_space_from_keyframe_ = static_cast<int>(keyframes_.size());
       }
     }
     ScopedTimer timer(times.mapping_ms);
@@ -184,7 +190,9 @@ FrameResult Pipeline::process(const Scan& scan) {
     PointCloud scan_lidar;
     if (config_.dynamic_removal.enabled)
       scan_lidar = deskewed.empty() ? PointCloud(scan.points) : std::move(deskewed);
-    submap_builder_.start(keyframes_, std::move(scan_lidar), T_world_lidar);
+    const int stamp = static_cast<int>(keyframes_.size()) - 1;
+    submap_builder_.start(keyframes_, std::move(scan_lidar), T_world_lidar, stamp,
+                          free_space_min_keyframe(stamp + 1));
     T_world_lidar = keyframes_.back().T_world_lidar;  // corrected if a loop was closed
   }
 
@@ -205,27 +213,6 @@ void Pipeline::extrapolate(int scan_index, FrameResult& result) {
   result.heading_weak = heading_weak_since_keyframe_ = true;
   result.T_world_lidar = trajectory_pose(scan_index - 1) * last_motion_;
   record_pose(result.T_world_lidar);
-}
-
-ScanFeatures Pipeline::remove_dynamic_objects(const ScanFeatures& features, int scan_index,
-                                              const Pose& T_world_lidar, FrameResult& result) {
-  const DynamicRemovalConfig& dr = config_.dynamic_removal;
-  if (!dr.enabled || keyframes_.empty()) return features;  // nothing seen before: no evidence
-  // Support: the static map around us, i.e. the (already filtered) loop clouds of the latest
-  // keyframes in the world frame. Free space: the earlier keyframes' range images. Both came
-  // with the sub-map (SubMapBuilder).
-  const std::vector<bool> dynamic =
-      dynamic_filter_.find_dynamic(features.segmented, features.segmented_label, T_world_lidar,
-                                   support_tree_.get(), previous_views_);
-  if (dynamic.empty()) return features;
-  RemovedPoints removed;
-  removed.scan_index = scan_index;
-  ScanFeatures kept =
-      remove_dynamic_points(features, dynamic, dr.feature_radius_m, removed.points_lidar);
-  result.dynamic_points = static_cast<int>(removed.points_lidar.size());
-  total_dynamic_points_ += removed.points_lidar.size();
-  if (!removed.points_lidar.empty()) removed_.push_back(std::move(removed));
-  return kept;
 }
 
 int Pipeline::add_keyframe(const ScanFeatures& kept, int scan_index, double timestamp_s,
@@ -262,9 +249,10 @@ bool Pipeline::update_graph() {
   return true;
 }
 
-void Pipeline::take_local_maps() {
+double Pipeline::take_local_maps() {
   std::optional<LocalMaps> next = submap_builder_.take();
-  if (!next) return;
+  if (!next) return 0.0;
+  if (next->beams) beams_.push_back(std::move(*next->beams));
   submap_ = std::move(next->submap);
   support_tree_ = std::move(next->support);
   if (next->view) {
@@ -273,6 +261,7 @@ void Pipeline::take_local_maps() {
     if (static_cast<int>(previous_views_.size()) > keep)
       previous_views_.erase(previous_views_.begin(), previous_views_.end() - keep);
   }
+  return next->free_space_ms;
 }
 
 Pose Pipeline::trajectory_pose(int scan_index) const {
@@ -296,11 +285,6 @@ std::vector<Pose> Pipeline::trajectory() const {
   for (size_t i = 0; i < anchors_.size(); ++i)
     poses.push_back(trajectory_pose(static_cast<int>(i)));
   return poses;
-}
-
-PointCloud Pipeline::map() const {
-  return merge_keyframes(keyframes_.all(), 0, keyframes_.size() - 1, KeyframeCloud::kAll,
-                         Pose::Identity(), config_.map_voxel_m);
 }
 
 }  // namespace legofn

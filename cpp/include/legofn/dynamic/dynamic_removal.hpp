@@ -4,13 +4,15 @@
 
 #include "legofn/core/sensor.hpp"
 #include "legofn/core/types.hpp"
+#include "legofn/dynamic/free_space_map.hpp"
 #include "legofn/frontend/features.hpp"
 #include "legofn/util/kdtree.hpp"
 
 namespace legofn {
 
 /// Paper step 2: moving objects (people, vehicles) are removed before a keyframe enters the map
-/// and the loop registration. A cluster is dynamic when both hold:
+/// and the loop registration. A cluster is dynamic when it is seen through by at least
+/// strong_free_ratio of its points, or when both hold:
 ///  - support: few of its points have a sub-map point within support_radius_m (KD-tree radius
 ///    search, as the paper describes), i.e. nothing static was seen there before;
 ///  - free space: many of its points lie where an earlier keyframe's beams passed through
@@ -46,6 +48,35 @@ struct DynamicRemovalConfig {
   int submap_keyframes = 10;
   /// Edge/planar feature points this close to a removed point are removed with it.
   double feature_radius_m = 0.3;
+  /// Free space as voxels (FreeSpaceMap, DUFOMap's idea): every keyframe's whole scan is traced
+  /// through voxels of free_space_voxel_m, each beam stopping free_space_hit_margin_m before its
+  /// return; beams without a return (as above: no_return_window_columns) are traced for
+  /// no_return_ray_m (0: not at all). The scan's beams are thinned to one per
+  /// free_space_ray_voxel_m voxel of their returns. Online, a point counts as seen through also
+  /// when its voxel was passed by a beam of the latest free_space_window_keyframes keyframes
+  /// (none from before the last loop correction: the older poses moved).
+  bool free_space_voxels = true;
+  double free_space_voxel_m = 0.2;
+  double free_space_hit_margin_m = 0.4;
+  /// Beams do not mark voxels this close (in voxels) to a return of their own scan.
+  int free_space_hit_inflation_voxels = 1;
+  /// A point is in free space only if its voxel's six face neighbours are too (FreeSpaceMap).
+  bool free_space_neighbours = true;
+  double free_space_ray_voxel_m = 0.2;
+  double no_return_ray_m = 20.0;
+  int free_space_window_keyframes = 60;
+  /// A cluster this much seen through is dynamic whatever its support: a trail of a mover not
+  /// removed earlier supports the mover's next positions (and a standing picker supports itself).
+  double strong_free_ratio = 0.8;
+  /// At the end of the run (Pipeline::finish) the free space of all keyframes, at their final
+  /// poses, judges every keyframe's clusters again (movers seen only by later keyframes: a
+  /// vehicle parked, then gone); a cluster with at least final_min_free_ratio of its points in
+  /// free voxels is dynamic, and map points within final_radius_m of its points leave map().
+  bool final_pass = true;
+  double final_min_free_ratio = 0.5;
+  double final_radius_m = 0.25;
+  /// Points kept per keyframe for the final pass (every k-th clustered point; 0: all).
+  int final_max_points = 6000;
 };
 
 /// Minimum range per pixel of a spherical range image, for the free-space test.
@@ -60,6 +91,9 @@ class RangeLookup {
   /// have no return or one beyond p + margin_m. False outside the field of view.
   bool seen_through(const Vec3& p, double margin_m, int window_columns,
                     double max_no_return_m) const;
+  /// Points range_m along the centre of every column_stride-th pixel with no return whose
+  /// window_columns neighbours on each side have none either (the free space of the sky).
+  PointCloud no_return_points(double range_m, int window_columns, int column_stride) const;
 
  private:
   bool pixel(const Vec3& p, int& row, int& col) const;
@@ -80,10 +114,12 @@ class DynamicObjectFilter {
 
   /// Per-point "dynamic" flags for a clustered keyframe cloud (labels: 0 ground, > 0 cluster id,
   /// ground is never dynamic). submap_world_tree indexes static map points in the world frame;
-  /// a point counts as seen through when any of the `previous` views saw through it.
+  /// a point counts as seen through when any of the `previous` views saw through it, or (with
+  /// free_space) a beam stamped >= min_stamp passed through its voxel.
   std::vector<bool> find_dynamic(const PointCloud& points_lidar, const std::vector<int>& labels,
                                  const Pose& T_world_lidar, const KdTree* submap_world_tree,
-                                 const std::vector<PreviousView>& previous) const;
+                                 const std::vector<PreviousView>& previous,
+                                 const FreeSpaceMap* free_space = nullptr, int min_stamp = 0) const;
   const SensorModel& sensor() const { return sensor_; }
 
  private:
@@ -95,6 +131,14 @@ class DynamicObjectFilter {
 /// `dynamic_segmented` (one flag per features.segmented point) and the edge / planar feature
 /// points within feature_radius_m of one (the clouds a keyframe keeps; the odometry-only sharp
 /// and flat sets are left as they are). The removed segmented points go to `removed`.
+/// Final pass: per-point flags for one keyframe's clustered points (labels as find_dynamic),
+/// a cluster of >= min_cluster_points being dynamic when at least min_free_ratio of its points
+/// lie in voxels free_space saw through.
+std::vector<bool> find_dynamic_in_free_space(const PointCloud& points_world,
+                                             const std::vector<int>& labels,
+                                             const FreeSpaceMap& free_space, int min_cluster_points,
+                                             double min_free_ratio, bool neighbours = true);
+
 ScanFeatures remove_dynamic_points(const ScanFeatures& features,
                                    const std::vector<bool>& dynamic_segmented,
                                    double feature_radius_m, PointCloud& removed);

@@ -40,6 +40,9 @@ struct StageTimes {
   double loop_registration_ms =
       0.0;  ///< of that, target sub-maps and registrations (all candidates)
   double pose_graph_ms = 0.0;
+  double dynamic_ms = 0.0;  ///< dynamic-object removal of a keyframe (part of mapping_ms)
+  double free_space_ms =
+      0.0;  ///< tracing the last keyframe's beams, beside the scan (not in total)
   double total_ms = 0.0;
 };
 
@@ -77,14 +80,20 @@ class Pipeline {
 
   /// T_world_lidar of every processed scan, recomputed from the latest optimised keyframes.
   std::vector<Pose> trajectory() const;
-  /// Keyframe clouds in the world frame from the corrected poses, voxel-downsampled.
+  /// Keyframe clouds in the world frame from the corrected poses, voxel-downsampled; after
+  /// finish(), without what the final pass of dynamic-object removal found.
   PointCloud map() const;
+  /// Ends the run: the final pass of dynamic-object removal (DynamicRemovalConfig::final_pass)
+  /// over all keyframes at their final poses; its points join removed_dynamic_points(). Again
+  /// after more scans: judged anew.
+  void finish();
   const std::vector<LoopEvent>& loop_events() const { return loop_events_; }
   const std::vector<Keyframe>& keyframes() const { return keyframes_.all(); }
   const PipelineConfig& config() const { return config_; }
-  /// Keyframes that lost points to dynamic-object removal, with those points.
-  const std::vector<RemovedPoints>& removed_dynamic_points() const { return removed_; }
-  std::size_t total_dynamic_points() const { return total_dynamic_points_; }
+  /// Keyframes that lost points to dynamic-object removal, with those points: online (one entry
+  /// per keyframe), then the final pass's (another entry per keyframe it took points from).
+  std::vector<RemovedPoints> removed_dynamic_points() const;
+  std::size_t total_dynamic_points() const;
 
  private:
   /// Steps 6 and 11 of a scan with too few features: the last motion, extrapolated.
@@ -101,8 +110,11 @@ class Pipeline {
   bool close_loops(int node, FrameResult& result);
   /// Stage 10: optimises the graph; the store takes the optimised poses. True on success.
   bool update_graph();
-  /// Makes the latest keyframe's local maps (built beside this scan) current, if any.
-  void take_local_maps();
+  /// Makes the latest keyframe's local maps (built beside this scan) current, if any; returns
+  /// the time the build spent on free space.
+  double take_local_maps();
+  /// The oldest keyframe whose free space a query of keyframe `keyframe` may use.
+  int free_space_min_keyframe(int keyframe) const;
   void record_pose(const Pose& T_world_lidar);
   /// T_world_lidar of an already processed scan from the current keyframe estimates.
   Pose trajectory_pose(int scan_index) const;
@@ -125,6 +137,11 @@ class Pipeline {
   std::unique_ptr<SubMap> submap_;
   std::unique_ptr<KdTree> support_tree_;
   std::vector<PreviousView> previous_views_;
+  /// Per keyframe, for the final pass: its beams and its clusters after the online removal.
+  std::vector<KeyframeBeams> beams_;
+  std::vector<KeyframeClusters> clusters_;
+  int free_space_from_keyframe_ = 0;       ///< free space older than this moved with a loop closure
+  std::vector<PointCloud> final_removed_;  ///< per keyframe (LiDAR frame), by finish()
 
   /// Per scan: the keyframe it hangs off (-1: before the first) and the pose relative to it, so
   /// a correction of the keyframes moves every scan (transform integration, stage 11).

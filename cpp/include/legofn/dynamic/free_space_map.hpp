@@ -1,0 +1,57 @@
+#pragma once
+
+#include <cstdint>
+#include <unordered_map>
+#include <unordered_set>
+
+#include "legofn/core/types.hpp"
+
+namespace legofn {
+
+/// Free space as voxels (the idea of DUFOMap): every beam of a scan is traced through a sparse
+/// voxel grid from the sensor to its return, and the voxels it passed through are marked "seen
+/// through". Anything later (or earlier) found inside such a voxel was not there when that beam
+/// passed: it moved. Two guards keep static surfaces out of the free space:
+///  - a beam stops marking hit_margin_m before its return (pose error, beam width, and grazing
+///    beams that skim the surface they end on);
+///  - a beam never marks a voxel within hit_inflation_voxels (Chebyshev) of a voxel another beam
+///    of the same scan ended in (DUFOMap's "no pass through hits", inflated): a trunk about a
+///    voxel wide is grazed by beams from every side, and a porous crown lets single beams
+///    through, while the neighbouring beams of that very scan hit them. A mover that left has
+///    no hits there any more.
+/// Each marked voxel remembers the newest stamp (keyframe index) that marked it, so queries can
+/// ignore evidence older than a window (poses drift, and the drift of a revisit is corrected
+/// only later by a loop closure).
+class FreeSpaceMap {
+ public:
+  /// voxel_m > 0, hit_margin_m >= 0, hit_inflation_voxels >= 0
+  FreeSpaceMap(double voxel_m, double hit_margin_m, int hit_inflation_voxels = 1);
+
+  /// Traces beams from origin_world to each end_world point. ends_no_return: points along beams
+  /// that had no return (the sky), traced to their end without a margin and not counted as hits.
+  void insert(const Vec3& origin_world, const PointCloud& ends_world,
+              const PointCloud& ends_no_return_world, int stamp);
+  /// Whether a beam stamped >= min_stamp passed through the voxel of p and, with `neighbours`,
+  /// through its six face neighbours as well (free space eroded by a voxel, as DUFOMap asks a
+  /// point's surroundings to be free against pose error): a beam grazing a static face ends far
+  /// along it, past the margin, and passes the air in the face's voxels, but never the voxels
+  /// behind the face.
+  bool seen_through(const Vec3& p_world, int min_stamp = 0, bool neighbours = false) const;
+  /// Drops the voxels last marked before min_stamp (bounds the memory of a long run).
+  void forget_before(int min_stamp);
+  void clear() { free_.clear(); }
+  std::size_t size() const { return free_.size(); }  ///< voxels marked free
+  double voxel_m() const { return voxel_m_; }
+
+ private:
+  std::uint64_t key(const Vec3& p) const;
+  void trace(const Vec3& origin, const Vec3& end, double stop_m,
+             const std::unordered_set<std::uint64_t>& hits, int stamp);
+
+  double voxel_m_;
+  double hit_margin_m_;
+  int hit_inflation_;
+  std::unordered_map<std::uint64_t, int> free_;  ///< voxel -> newest stamp that saw through it
+};
+
+}  // namespace legofn
