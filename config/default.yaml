@@ -46,7 +46,7 @@ frontend:
 # dynamic/free_space_map.hpp): every keyframe's beams (one per free_space_ray_voxel_m of returns,
 # no-return beams traced no_return_ray_m) mark the free_space_voxel_m voxels they passed, stopping
 # free_space_hit_margin_m before their return and sparing voxels within
-# free_space_hit_inflation_voxels of their own scan's returns; a point is free when its voxel
+# free_space_hit_inflation_voxels of their own scan's returns, traced up to free_space_max_range_m; a point is free when its voxel
 # (and with free_space_neighbours its six neighbours) was passed by one of the latest
 # free_space_window_keyframes keyframes since the last loop correction. final_pass: at the end of
 # the run the free space of all keyframes at their final poses judges every keyframe's clusters
@@ -62,6 +62,7 @@ dynamic_removal:
   free_space_hit_inflation_voxels: 1
   free_space_hit_margin_m: 0.4
   free_space_keyframes: 10
+  free_space_max_range_m: 30.0
   free_space_neighbours: true
   free_space_ray_voxel_m: 0.2
   free_space_voxel_m: 0.2

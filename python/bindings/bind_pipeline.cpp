@@ -237,6 +237,7 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(D, free_space_voxel_m)
       .LEGOFN_FIELD(D, free_space_hit_margin_m)
       .LEGOFN_FIELD(D, free_space_hit_inflation_voxels)
+      .LEGOFN_FIELD(D, free_space_max_range_m)
       .LEGOFN_FIELD(D, free_space_neighbours)
       .LEGOFN_FIELD(D, free_space_ray_voxel_m)
       .LEGOFN_FIELD(D, no_return_ray_m)

@@ -56,7 +56,7 @@ std::vector<PointCloud> final_pass(const std::vector<KeyframeBeams>& beams,
   if (beams.size() != T_world_lidar.size() || clusters.size() != T_world_lidar.size())
     throw InvalidInput("final pass: one beam set, cluster set and pose per keyframe is needed");
   FreeSpaceMap free_space(config.free_space_voxel_m, config.free_space_hit_margin_m,
-                          config.free_space_hit_inflation_voxels);
+                          config.free_space_hit_inflation_voxels, config.free_space_max_range_m);
   for (std::size_t k = 0; k < beams.size(); ++k)
     insert_beams(free_space, beams[k], T_world_lidar[k], static_cast<int>(k));
   std::vector<PointCloud> removed(clusters.size());

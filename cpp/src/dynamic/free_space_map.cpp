@@ -1,5 +1,6 @@
 #include "legofn/dynamic/free_space_map.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -19,11 +20,17 @@ std::uint64_t pack(std::int64_t x, std::int64_t y, std::int64_t z) {
 
 }  // namespace
 
-FreeSpaceMap::FreeSpaceMap(double voxel_m, double hit_margin_m, int hit_inflation_voxels)
-    : voxel_m_(voxel_m), hit_margin_m_(hit_margin_m), hit_inflation_(hit_inflation_voxels) {
-  if (!(voxel_m > 0.0) || !(hit_margin_m >= 0.0) || hit_inflation_voxels < 0)
+FreeSpaceMap::FreeSpaceMap(double voxel_m, double hit_margin_m, int hit_inflation_voxels,
+                           double max_range_m)
+    : voxel_m_(voxel_m),
+      hit_margin_m_(hit_margin_m),
+      hit_inflation_(hit_inflation_voxels),
+      max_range_m_(max_range_m) {
+  if (!(voxel_m > 0.0) || !(hit_margin_m >= 0.0) || hit_inflation_voxels < 0 ||
+      !(max_range_m > 0.0))
     throw InvalidInput(
-        "free-space map: voxel_m must be > 0, hit_margin_m >= 0 and hit_inflation_voxels >= 0");
+        "free-space map: voxel_m and max_range_m must be > 0, hit_margin_m and "
+        "hit_inflation_voxels >= 0");
 }
 
 std::uint64_t FreeSpaceMap::key(const Vec3& p) const {
@@ -32,27 +39,97 @@ std::uint64_t FreeSpaceMap::key(const Vec3& p) const {
               static_cast<std::int64_t>(std::floor(p.z() / voxel_m_)));
 }
 
+namespace {
+
+/// A dense box of voxels around one scan's beams, one bit each: the scan's hits and the voxels
+/// its beams passed, so each beam step costs a bit test instead of a hash look-up (a hash map
+/// per step took ~0.3 s per 16-beam keyframe); the global map is then updated once per voxel
+/// the scan passed.
+class LocalGrid {
+ public:
+  LocalGrid(const std::int64_t lo[3], const std::int64_t hi[3]) {
+    for (int a = 0; a < 3; ++a) {
+      lo_[a] = lo[a];
+      size_[a] = hi[a] - lo[a] + 1;
+    }
+    words_.assign(static_cast<std::size_t>((size_[0] * size_[1] * size_[2] + 63) / 64), 0);
+  }
+  /// Index of a voxel, or -1 outside the box.
+  std::int64_t index(std::int64_t x, std::int64_t y, std::int64_t z) const {
+    x -= lo_[0], y -= lo_[1], z -= lo_[2];
+    if (x < 0 || y < 0 || z < 0 || x >= size_[0] || y >= size_[1] || z >= size_[2]) return -1;
+    return (x * size_[1] + y) * size_[2] + z;
+  }
+  bool test(std::int64_t i) const { return (words_[i >> 6] >> (i & 63)) & 1u; }
+  void set(std::int64_t i) { words_[i >> 6] |= std::uint64_t{1} << (i & 63); }
+  /// Calls f(x, y, z) for every set voxel.
+  template <typename F>
+  void for_each(F&& f) const {
+    for (std::size_t w = 0; w < words_.size(); ++w) {
+      for (std::uint64_t bits = words_[w]; bits; bits &= bits - 1) {
+        std::int64_t i = static_cast<std::int64_t>(w * 64) + __builtin_ctzll(bits);
+        const std::int64_t z = i % size_[2] + lo_[2];
+        i /= size_[2];
+        f(i / size_[1] + lo_[0], i % size_[1] + lo_[1], z);
+      }
+    }
+  }
+
+ private:
+  std::int64_t lo_[3], size_[3];
+  std::vector<std::uint64_t> words_;
+};
+
+}  // namespace
+
 void FreeSpaceMap::insert(const Vec3& origin_world, const PointCloud& ends_world,
                           const PointCloud& ends_no_return_world, int stamp) {
-  std::unordered_set<std::uint64_t> hits;
+  // The box of the beams as traced (cut at max_range_m), grown by the hit inflation.
+  Vec3 lo = origin_world, hi = origin_world;
+  const auto extend = [&](const PointCloud& ends) {
+    for (const Vec3& p : ends) {
+      const Vec3 d = p - origin_world;
+      const double n = d.norm();
+      const Vec3 q = n > max_range_m_ ? Vec3(origin_world + d * (max_range_m_ / n)) : p;
+      lo = lo.cwiseMin(q);
+      hi = hi.cwiseMax(q);
+    }
+  };
+  extend(ends_world);
+  extend(ends_no_return_world);
   const int r = hit_inflation_;
-  hits.reserve(ends_world.size() * static_cast<std::size_t>((2 * r + 1) * (2 * r + 1)));
+  std::int64_t vlo[3], vhi[3];
+  for (int a = 0; a < 3; ++a) {
+    vlo[a] = static_cast<std::int64_t>(std::floor(lo[a] / voxel_m_)) - r - 1;
+    vhi[a] = static_cast<std::int64_t>(std::floor(hi[a] / voxel_m_)) + r + 1;
+  }
+  LocalGrid hits(vlo, vhi), passed(vlo, vhi);
   for (const Vec3& p : ends_world) {
     const auto x = static_cast<std::int64_t>(std::floor(p.x() / voxel_m_));
     const auto y = static_cast<std::int64_t>(std::floor(p.y() / voxel_m_));
     const auto z = static_cast<std::int64_t>(std::floor(p.z() / voxel_m_));
     for (int dx = -r; dx <= r; ++dx)
       for (int dy = -r; dy <= r; ++dy)
-        for (int dz = -r; dz <= r; ++dz) hits.insert(pack(x + dx, y + dy, z + dz));
+        for (int dz = -r; dz <= r; ++dz)
+          if (const std::int64_t i = hits.index(x + dx, y + dy, z + dz); i >= 0) hits.set(i);
   }
+  const auto mark = [&](const std::int64_t v[3]) {
+    const std::int64_t i = hits.index(v[0], v[1], v[2]);
+    if (i >= 0 && !hits.test(i)) passed.set(i);
+  };
   for (const Vec3& p : ends_world)
-    trace(origin_world, p, (p - origin_world).norm() - hit_margin_m_, hits, stamp);
+    trace(origin_world, p, (p - origin_world).norm() - hit_margin_m_, mark);
   for (const Vec3& p : ends_no_return_world)
-    trace(origin_world, p, (p - origin_world).norm(), hits, stamp);
+    trace(origin_world, p, (p - origin_world).norm(), mark);
+  passed.for_each([&](std::int64_t x, std::int64_t y, std::int64_t z) {
+    auto [it, inserted] = free_.try_emplace(pack(x, y, z), stamp);
+    if (!inserted && it->second < stamp) it->second = stamp;
+  });
 }
 
-void FreeSpaceMap::trace(const Vec3& origin, const Vec3& end, double stop_m,
-                         const std::unordered_set<std::uint64_t>& hits, int stamp) {
+template <typename Mark>
+void FreeSpaceMap::trace(const Vec3& origin, const Vec3& end, double stop_m, Mark&& mark) const {
+  stop_m = std::min(stop_m, max_range_m_);
   if (!(stop_m > 0.0)) return;
   const Vec3 d = end - origin;
   const double length = d.norm();
@@ -78,18 +155,12 @@ void FreeSpaceMap::trace(const Vec3& origin, const Vec3& end, double stop_m,
       t_delta[a] = t_max[a] = std::numeric_limits<double>::infinity();
     }
   }
-  double t = 0.0;
-  while (t < stop_m) {
-    const std::uint64_t k = pack(v[0], v[1], v[2]);
+  for (;;) {
     // The voxel is left at the smallest t_max: only voxels left before stop_m are passed.
     const int a =
         t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2) : (t_max[1] < t_max[2] ? 1 : 2);
-    t = t_max[a];
-    if (t > stop_m) break;
-    if (!hits.count(k)) {
-      auto [it, inserted] = free_.try_emplace(k, stamp);
-      if (!inserted && it->second < stamp) it->second = stamp;
-    }
+    if (t_max[a] > stop_m) break;
+    mark(v);
     v[a] += step[a];
     t_max[a] += t_delta[a];
   }

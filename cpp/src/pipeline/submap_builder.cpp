@@ -15,7 +15,8 @@ SubMapBuilder::SubMapBuilder(const SensorModel& sensor, const MappingConfig& map
       dynamic_removal_(dynamic_removal),
       free_space_(std::max(dynamic_removal.free_space_voxel_m, 1e-3),
                   std::max(dynamic_removal.free_space_hit_margin_m, 0.0),
-                  std::max(dynamic_removal.free_space_hit_inflation_voxels, 0)) {}
+                  std::max(dynamic_removal.free_space_hit_inflation_voxels, 0),
+                  std::max(dynamic_removal.free_space_max_range_m, 1e-3)) {}
 
 void SubMapBuilder::start(const KeyframeStore& keyframes, PointCloud scan_lidar,
                           const Pose& T_world_lidar, int stamp, int forget_before) {

@@ -60,6 +60,9 @@ struct DynamicRemovalConfig {
   double free_space_hit_margin_m = 0.4;
   /// Beams do not mark voxels this close (in voxels) to a return of their own scan.
   int free_space_hit_inflation_voxels = 1;
+  /// Beams are traced for at most this far: the orchard's free space that matters (aisles, the
+  /// next rows) is near, and a beam's cost grows with its length.
+  double free_space_max_range_m = 30.0;
   /// A point is in free space only if its voxel's six face neighbours are too (FreeSpaceMap).
   bool free_space_neighbours = true;
   double free_space_ray_voxel_m = 0.2;

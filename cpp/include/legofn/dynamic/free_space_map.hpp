@@ -2,7 +2,7 @@
 
 #include <cstdint>
 #include <unordered_map>
-#include <unordered_set>
+#include <vector>
 
 #include "legofn/core/types.hpp"
 
@@ -24,8 +24,10 @@ namespace legofn {
 /// only later by a loop closure).
 class FreeSpaceMap {
  public:
-  /// voxel_m > 0, hit_margin_m >= 0, hit_inflation_voxels >= 0
-  FreeSpaceMap(double voxel_m, double hit_margin_m, int hit_inflation_voxels = 1);
+  /// voxel_m > 0, hit_margin_m >= 0, hit_inflation_voxels >= 0; beams are traced for at most
+  /// max_range_m > 0.
+  FreeSpaceMap(double voxel_m, double hit_margin_m, int hit_inflation_voxels = 1,
+               double max_range_m = 1e9);
 
   /// Traces beams from origin_world to each end_world point. ends_no_return: points along beams
   /// that had no return (the sky), traced to their end without a margin and not counted as hits.
@@ -45,12 +47,14 @@ class FreeSpaceMap {
 
  private:
   std::uint64_t key(const Vec3& p) const;
-  void trace(const Vec3& origin, const Vec3& end, double stop_m,
-             const std::unordered_set<std::uint64_t>& hits, int stamp);
+  /// Calls mark(voxel index[3]) for every voxel the beam leaves before stop_m along it.
+  template <typename Mark>
+  void trace(const Vec3& origin, const Vec3& end, double stop_m, Mark&& mark) const;
 
   double voxel_m_;
   double hit_margin_m_;
   int hit_inflation_;
+  double max_range_m_;
   std::unordered_map<std::uint64_t, int> free_;  ///< voxel -> newest stamp that saw through it
 };
 
