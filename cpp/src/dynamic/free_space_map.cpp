@@ -41,6 +41,41 @@ std::uint64_t FreeSpaceMap::key(const Vec3& p) const {
 
 namespace {
 
+std::int64_t floor_div(std::int64_t a, std::int64_t b) {
+  return a >= 0 ? a / b : -((-a + b - 1) / b);
+}
+
+}  // namespace
+
+int FreeSpaceMap::stamp_of(std::int64_t x, std::int64_t y, std::int64_t z) const {
+  const std::int64_t cx = floor_div(x, kChunk), cy = floor_div(y, kChunk),
+                     cz = floor_div(z, kChunk);
+  const auto it = chunks_.find(pack(cx, cy, cz));
+  if (it == chunks_.end()) return -1;
+  return (
+      *it->second)[((x - cx * kChunk) * kChunk + (y - cy * kChunk)) * kChunk + (z - cz * kChunk)];
+}
+
+int& FreeSpaceMap::slot(std::int64_t x, std::int64_t y, std::int64_t z) {
+  const std::int64_t cx = floor_div(x, kChunk), cy = floor_div(y, kChunk),
+                     cz = floor_div(z, kChunk);
+  const std::uint64_t k = pack(cx, cy, cz);
+  // A scan's voxels come in runs along z within a chunk: the last chunk is asked again first.
+  if (k != last_key_ || !last_chunk_) {
+    auto& c = chunks_[k];
+    if (!c) {
+      c = std::make_unique<Chunk>();
+      c->fill(-1);
+    }
+    last_key_ = k;
+    last_chunk_ = c.get();
+  }
+  return (
+      *last_chunk_)[((x - cx * kChunk) * kChunk + (y - cy * kChunk)) * kChunk + (z - cz * kChunk)];
+}
+
+namespace {
+
 /// A dense box of voxels around one scan's beams, one bit each: the scan's hits and the voxels
 /// its beams passed, so each beam step costs a bit test instead of a hash look-up (a hash map
 /// per step took ~0.3 s per 16-beam keyframe); the global map is then updated once per voxel
@@ -122,8 +157,9 @@ void FreeSpaceMap::insert(const Vec3& origin_world, const PointCloud& ends_world
   for (const Vec3& p : ends_no_return_world)
     trace(origin_world, p, (p - origin_world).norm(), mark);
   passed.for_each([&](std::int64_t x, std::int64_t y, std::int64_t z) {
-    auto [it, inserted] = free_.try_emplace(pack(x, y, z), stamp);
-    if (!inserted && it->second < stamp) it->second = stamp;
+    int& s = slot(x, y, z);
+    if (s < 0) ++size_;
+    if (s < stamp) s = stamp;
   });
 }
 
@@ -168,8 +204,8 @@ void FreeSpaceMap::trace(const Vec3& origin, const Vec3& end, double stop_m, Mar
 
 bool FreeSpaceMap::seen_through(const Vec3& p_world, int min_stamp, bool neighbours) const {
   const auto free = [&](std::int64_t x, std::int64_t y, std::int64_t z) {
-    const auto it = free_.find(pack(x, y, z));
-    return it != free_.end() && it->second >= min_stamp;
+    const int s = stamp_of(x, y, z);
+    return s >= 0 && s >= min_stamp;
   };
   const auto x = static_cast<std::int64_t>(std::floor(p_world.x() / voxel_m_));
   const auto y = static_cast<std::int64_t>(std::floor(p_world.y() / voxel_m_));
@@ -181,8 +217,18 @@ bool FreeSpaceMap::seen_through(const Vec3& p_world, int min_stamp, bool neighbo
 }
 
 void FreeSpaceMap::forget_before(int min_stamp) {
-  for (auto it = free_.begin(); it != free_.end();)
-    it = it->second < min_stamp ? free_.erase(it) : std::next(it);
+  last_chunk_ = nullptr;
+  for (auto it = chunks_.begin(); it != chunks_.end();) {
+    bool any = false;
+    for (int& s : *it->second) {
+      if (s >= 0 && s < min_stamp) {
+        s = -1;
+        --size_;
+      }
+      any = any || s >= 0;
+    }
+    it = any ? std::next(it) : chunks_.erase(it);
+  }
 }
 
 }  // namespace legofn

@@ -1,6 +1,8 @@
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <memory>
 #include <unordered_map>
 #include <vector>
 
@@ -41,8 +43,12 @@ class FreeSpaceMap {
   bool seen_through(const Vec3& p_world, int min_stamp = 0, bool neighbours = false) const;
   /// Drops the voxels last marked before min_stamp (bounds the memory of a long run).
   void forget_before(int min_stamp);
-  void clear() { free_.clear(); }
-  std::size_t size() const { return free_.size(); }  ///< voxels marked free
+  void clear() {
+    chunks_.clear();
+    size_ = 0;
+    last_chunk_ = nullptr;
+  }
+  std::size_t size() const { return size_; }  ///< voxels marked free
   double voxel_m() const { return voxel_m_; }
 
  private:
@@ -55,7 +61,18 @@ class FreeSpaceMap {
   double hit_margin_m_;
   int hit_inflation_;
   double max_range_m_;
-  std::unordered_map<std::uint64_t, int> free_;  ///< voxel -> newest stamp that saw through it
+  /// Stamp of a voxel (-1: never seen through), or a new chunk's slot for it.
+  int stamp_of(std::int64_t x, std::int64_t y, std::int64_t z) const;
+  int& slot(std::int64_t x, std::int64_t y, std::int64_t z);
+
+  /// Voxels in chunks of 8^3 (one hash look-up per chunk; a scan's passed voxels come chunk by
+  /// chunk): each holds the newest stamp that saw through it.
+  static constexpr int kChunk = 8;
+  using Chunk = std::array<int, kChunk * kChunk * kChunk>;
+  std::unordered_map<std::uint64_t, std::unique_ptr<Chunk>> chunks_;
+  std::size_t size_ = 0;
+  std::uint64_t last_key_ = 0;  ///< slot()'s cache (chunks never move: unique_ptr)
+  Chunk* last_chunk_ = nullptr;
 };
 
 }  // namespace legofn
