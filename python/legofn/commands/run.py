@@ -131,8 +131,12 @@ def main(args: argparse.Namespace) -> int:
 
 def score_dynamic_removal(pipeline, dataset, labels_dir: Path) -> dict:
     """Precision and recall of the removed points against per-point labels (SemanticKITTI-style
-    uint32 .label files, one per scan, named like the scans; the simulator writes them)."""
-    from legofn.eval.dynamic import dynamic_removal_scores
+    uint32 .label files, one per scan, named like the scans; the simulator writes them), SA and
+    DA of the map (KTH benchmark) and, with the simulator's boxes.json next to the label folder,
+    the ghost points left in the map."""
+    import json
+
+    from legofn.eval.dynamic import dynamic_removal_scores, map_scores
 
     labels, scans = {}, {}
     for i in pipeline.keyframe_scans():
@@ -144,7 +148,16 @@ def score_dynamic_removal(pipeline, dataset, labels_dir: Path) -> dict:
         if len(scan_labels) != len(frame.points) + frame.num_invalid or frame.num_invalid:
             raise InputError(path, f"{len(scan_labels)} labels for {len(frame.points)} points")
         labels[i], scans[i] = scan_labels, frame.points
-    return dynamic_removal_scores(pipeline, labels, scans)
+    boxes = None
+    boxes_path = labels_dir.parent / "boxes.json"
+    if boxes_path.is_file():
+        try:
+            boxes = json.loads(boxes_path.read_text())["scans"]
+        except (ValueError, KeyError, TypeError):
+            raise InputError(boxes_path, "not a boxes.json with a 'scans' list") from None
+    scores = dynamic_removal_scores(pipeline, labels, scans)
+    scores.update(map_scores(pipeline, labels, scans, boxes))
+    return scores
 
 
 def ground_truth_for_run(args, dataset, gt_traj, out: Path, frames: int) -> Path | None:
