@@ -5,13 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from legofn.errors import InputError
-from legofn.eval.dynamic import dynamic_removal_scores
+from legofn.eval.dynamic import dynamic_removal_scores, ghost_points, map_scores
 from legofn.pipeline import Pipeline
 from legofn.sim import simulate
 
 FRAMES = 150  # 15 s of the demo orchard: people walk in the neighbouring aisles, a car drives by
-BOX_MARGIN_M = 0.2  # around each moving box: de-skew and pose errors
-GROUND_CLEARANCE_M = 0.3  # map points this close to a box's bottom are ground, not the object
 
 
 def _run(seq, dynamic_removal: bool) -> Pipeline:
@@ -21,6 +19,7 @@ def _run(seq, dynamic_removal: bool) -> Pipeline:
     )
     for i, scan in enumerate(seq.scans):
         p.process(scan[:, :3], seq.times[i], time=seq.point_times[i])
+    p.finish()
     return p
 
 
@@ -28,21 +27,6 @@ def _run(seq, dynamic_removal: bool) -> Pipeline:
 def demo_run():
     seq = simulate(scenario="demo", sensor="rs16", seed=0, frames=FRAMES)
     return seq, _run(seq, True), _run(seq, False)
-
-
-def points_in_swept_boxes(points: np.ndarray, boxes_per_scan, scans) -> int:
-    """Map points (world = first scan frame) inside a moving object's box at one of the given
-    scans: the volume the objects swept while those scans were taken."""
-    inside = np.zeros(len(points), dtype=bool)
-    for i in scans:
-        for b in boxes_per_scan[i]:
-            T = np.asarray(b["T_ref_box"])
-            q = (points - T[:3, 3]) @ T[:3, :3]
-            half = 0.5 * np.asarray(b["size"])
-            inside |= np.all(np.abs(q) <= half + BOX_MARGIN_M, axis=1) & (
-                q[:, 2] > -half[2] + GROUND_CLEARANCE_M
-            )
-    return int(inside.sum())
 
 
 def test_removed_points_are_the_moving_people(demo_run):
@@ -74,12 +58,12 @@ def test_the_map_keeps_fewer_trails_of_people_and_vehicles(demo_run):
     seq, with_removal, without = demo_run
     kf = with_removal.keyframe_scans()
     assert kf == without.keyframe_scans()
-    trail = points_in_swept_boxes(with_removal.map(), seq.boxes, kf)
-    trail_without = points_in_swept_boxes(without.map(), seq.boxes, kf)
+    trail = ghost_points(with_removal.map(), seq.boxes, kf)
+    trail_without = ghost_points(without.map(), seq.boxes, kf)
     assert trail_without > 20, "the scene has no moving objects in view"
-    # Measured (seeds 0 / 1 / 2): 52 of 333, 180 of 413, 47 of 341 points stay (before: 260 of
-    # 287 on seed 0); the bound holds on all three with a margin.
-    assert trail <= 0.5 * trail_without, (trail, trail_without)
+    # Measured (seeds 0 / 1 / 2): 20 of 346, 171 of 421, 23 of 291 points stay (before the
+    # voxel free space and the final pass: 52 of 333, 180 of 413, 47 of 341).
+    assert trail <= 0.15 * trail_without, (trail, trail_without)
     # The static map is the same: removal only takes out what moved. Measured: 1.6 / 1.3 / 1.8 %
     # fewer map voxels, the trails and the features within feature_radius_m of removed points.
     assert len(with_removal.map()) >= 0.97 * len(without.map())
@@ -92,3 +76,19 @@ def test_scores_check_their_input(demo_run):
     bad = [np.zeros(3, dtype=np.uint32)] * len(seq.scans)
     with pytest.raises(InputError, match="labels for"):
         dynamic_removal_scores(p, bad, seq.scans)
+
+
+def test_map_keeps_the_static_points_and_loses_the_moving_ones(demo_run):
+    seq, with_removal, without = demo_run
+    on = map_scores(with_removal, seq.labels, seq.scans, seq.boxes)
+    off = map_scores(without, seq.labels, seq.scans, seq.boxes)
+    # Without removal nothing is removed: every static point kept, no dynamic one removed.
+    assert off["SA"] == 1.0 and off["DA"] == 0.0, off
+    assert off["dynamic_points_scored"] > 100, "the map holds no moving objects"
+    # Measured (150 frames; seeds 0 / 1 / 2): SA 0.996 / 0.994 / 0.996, DA 0.89 / 0.69 / 0.91
+    # (seed 1: a vehicle on the track beyond the last row, seen through few gaps).
+    assert on["SA"] >= 0.99, on
+    assert on["DA"] >= 0.8, on
+    assert on["ghost_points"] == ghost_points(
+        with_removal.map(), seq.boxes, with_removal.keyframe_scans()
+    )

@@ -117,13 +117,13 @@ std::vector<bool> DynamicObjectFilter::find_dynamic(
   for (const int label : labels)
     if (label > 0) ++cluster_points[static_cast<std::size_t>(label)];
 
-  // A cluster is dynamic when seen_through >= strong_free_ratio * points, or supported <=
-  // max_support_ratio * points and seen_through >= min_free_ratio * points. Both votes stop
-  // counting once the verdict is certain (a partial count past the bound is a lower bound past it),
-  // so the verdicts are those of full counts, in any order and with any thread count: the support
-  // test rules out most static clusters after a third of their points, and only the remaining
-  // candidates pay for the free-space test through every earlier view (most of this stage's time
-  // when it ran on every point).
+  // A cluster is dynamic when supported <= max_support_ratio * points and seen_through >=
+  // min_free_ratio * points, or (supported) in free voxels >= strong_free_ratio * points. Both
+  // votes stop counting once the verdict is certain (a partial count past the bound is a lower
+  // bound past it), so the verdicts are those of full counts, in any order and with any thread
+  // count: the support test rules out most static clusters after a third of their points, and only
+  // the remaining candidates pay for the free-space test through every earlier view (most of this
+  // stage's time when it ran on every point).
   const auto n = static_cast<std::ptrdiff_t>(points_lidar.size());
   // Inclusive bound: a point exactly at support_radius_m is support.
   const double support_sq =
@@ -160,18 +160,22 @@ std::vector<bool> DynamicObjectFilter::find_dynamic(
                                            &d2) == 1;
     });
   }
+  const auto share = [&](int label, int c) {
+    return static_cast<double>(c) / cluster_points[static_cast<std::size_t>(label)];
+  };
+  const auto in_free_voxels = [&](std::size_t i) {
+    return free_space && free_space->seen_through(T_world_lidar * points_lidar[i], min_stamp,
+                                                  config_.free_space_neighbours);
+  };
+  // Without support: the voxels or one of the latest range images.
   count(
       seen,
       [&](int label, int c) {
-        const double need = past_support(label, supported[static_cast<std::size_t>(label)])
-                                ? config_.strong_free_ratio
-                                : config_.min_free_ratio;
-        return static_cast<double>(c) / cluster_points[static_cast<std::size_t>(label)] >= need;
+        return past_support(label, supported[static_cast<std::size_t>(label)]) ||
+               share(label, c) >= config_.min_free_ratio;
       },
       [&](std::size_t i) {
-        if (free_space && free_space->seen_through(T_world_lidar * points_lidar[i], min_stamp,
-                                                   config_.free_space_neighbours))
-          return true;
+        if (in_free_voxels(i)) return true;
         for (std::size_t k = 0; k < previous.size(); ++k)
           if (previous[k].ranges.seen_through(
                   T_previous_lidar[k] * points_lidar[i], config_.see_through_margin_m,
@@ -179,6 +183,18 @@ std::vector<bool> DynamicObjectFilter::find_dynamic(
             return true;
         return false;
       });
+  // With support, only the voxels (eroded, sparing their scans' hits): a range image sees
+  // through a trunk's top or a crown's edge by one beam (simulated trunks were removed so).
+  std::vector<int> seen_voxels(cluster_points.size(), 0);
+  if (free_space) {
+    count(
+        seen_voxels,
+        [&](int label, int c) {
+          return !past_support(label, supported[static_cast<std::size_t>(label)]) ||
+                 share(label, c) >= config_.strong_free_ratio;
+        },
+        in_free_voxels);
+  }
   for (std::size_t i = 0; i < points_lidar.size(); ++i) {
     const int label = labels[i];
     if (label <= 0) continue;
@@ -186,8 +202,9 @@ std::vector<bool> DynamicObjectFilter::find_dynamic(
     if (cluster_points[l] < config_.min_cluster_points) continue;
     const double support = static_cast<double>(supported[l]) / cluster_points[l];
     const double free = static_cast<double>(seen[l]) / cluster_points[l];
-    dynamic[i] = free >= config_.strong_free_ratio ||
-                 (support <= config_.max_support_ratio && free >= config_.min_free_ratio);
+    const double free_voxels = static_cast<double>(seen_voxels[l]) / cluster_points[l];
+    dynamic[i] = support <= config_.max_support_ratio ? free >= config_.min_free_ratio
+                                                      : free_voxels >= config_.strong_free_ratio;
   }
   return dynamic;
 }

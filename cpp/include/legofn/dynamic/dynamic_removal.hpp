@@ -11,8 +11,8 @@
 namespace legofn {
 
 /// Paper step 2: moving objects (people, vehicles) are removed before a keyframe enters the map
-/// and the loop registration. A cluster is dynamic when it is seen through by at least
-/// strong_free_ratio of its points, or when both hold:
+/// and the loop registration. A cluster is dynamic when at least strong_free_ratio of its points
+/// lie in free voxels (FreeSpaceMap), or when both hold:
 ///  - support: few of its points have a sub-map point within support_radius_m (KD-tree radius
 ///    search, as the paper describes), i.e. nothing static was seen there before;
 ///  - free space: many of its points lie where an earlier keyframe's beams passed through
@@ -68,8 +68,9 @@ struct DynamicRemovalConfig {
   double free_space_ray_voxel_m = 0.2;
   double no_return_ray_m = 20.0;
   int free_space_window_keyframes = 60;
-  /// A cluster this much seen through is dynamic whatever its support: a trail of a mover not
-  /// removed earlier supports the mover's next positions (and a standing picker supports itself).
+  /// A cluster with this share of its points in free voxels is dynamic whatever its support: a
+  /// trail of a mover not removed earlier supports the mover's next positions (and a standing
+  /// picker supports itself). Voxels only: a range image sees through a trunk's top by a beam.
   double strong_free_ratio = 0.8;
   /// At the end of the run (Pipeline::finish) the free space of all keyframes, at their final
   /// poses, judges every keyframe's clusters again (movers seen only by later keyframes: a
