@@ -35,8 +35,10 @@ def test_removed_points_are_the_moving_people(demo_run):
     assert sum(len(pts) for _, pts in removed) == p.stats()["dynamic_points_removed"] > 0
     assert {i for i, _ in removed} <= set(p.keyframe_scans())
     scores = dynamic_removal_scores(p, seq.labels, seq.scans)
-    # Measured (150 frames; seeds 0 / 1 / 2): precision 0.81 / 0.81 / 0.75, recall 0.49 / 0.33 /
-    # 0.41, static share 8e-5 / 8e-5 / 1e-4 (before the no-return free-space test and 10 views:
+    # Measured before the free-space voxels and the final pass (150 frames; seeds 0 / 1 / 2):
+    # precision 0.81 / 0.81 / 0.75, recall 0.49 / 0.33 / 0.41, static share 8e-5 / 8e-5 / 1e-4
+    # (with them, seed 0 before the supported-cluster rule used voxels only: 0.73, 0.49, 4e-4;
+    # before the no-return free-space test and 10 views:
     # 0.93, 0.05, 2e-5 on seed 0; seeds 1 and 2 removed nearly nothing). Recall is still bounded
     # by occlusion and segmentation: people beyond a tree row are seen through gaps, some only
     # in clusters too small to be kept. Bounds: the lowest of the three seeds with a margin.
@@ -61,11 +63,12 @@ def test_the_map_keeps_fewer_trails_of_people_and_vehicles(demo_run):
     trail = ghost_points(with_removal.map(), seq.boxes, kf)
     trail_without = ghost_points(without.map(), seq.boxes, kf)
     assert trail_without > 20, "the scene has no moving objects in view"
-    # Measured (seeds 0 / 1 / 2): 20 of 346, 171 of 421, 23 of 291 points stay (before the
+    # Measured (seeds 0 / 1 / 2): 17 of 346, 171 of 421, 23 of 291 points stay (before the
     # voxel free space and the final pass: 52 of 333, 180 of 413, 47 of 341).
     assert trail <= 0.15 * trail_without, (trail, trail_without)
-    # The static map is the same: removal only takes out what moved. Measured: 1.6 / 1.3 / 1.8 %
-    # fewer map voxels, the trails and the features within feature_radius_m of removed points.
+    # The static map is the same: removal only takes out what moved. Measured before the voxels
+    # and the final pass: 1.6 / 1.3 / 1.8 % fewer map voxels (with them: 2.0 / 1.6 / 1.8 %), the
+    # trails and the features within feature_radius_m of removed points.
     assert len(with_removal.map()) >= 0.97 * len(without.map())
 
 
@@ -85,7 +88,7 @@ def test_map_keeps_the_static_points_and_loses_the_moving_ones(demo_run):
     # Without removal nothing is removed: every static point kept, no dynamic one removed.
     assert off["SA"] == 1.0 and off["DA"] == 0.0, off
     assert off["dynamic_points_scored"] > 100, "the map holds no moving objects"
-    # Measured (150 frames; seeds 0 / 1 / 2): SA 0.996 / 0.994 / 0.996, DA 0.89 / 0.69 / 0.91
+    # Measured (150 frames; seeds 0 / 1 / 2): SA 0.996 / 0.995 / 0.997, DA 0.90 / 0.69 / 0.91
     # (seed 1: a vehicle on the track beyond the last row, seen through few gaps).
     assert on["SA"] >= 0.99, on
     assert on["DA"] >= 0.8, on
