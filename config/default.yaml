@@ -40,8 +40,8 @@ frontend:
 # points have support in the loop clouds of the latest submap_keyframes keyframes and many lie
 # where one of the free_space_keyframes latest keyframes' full scans saw through (a longer
 # return, or within no_return_max_range_m no return in the pixel and no_return_window_columns
-# neighbours each side), or when at least strong_free_ratio of them lie in free voxels (below)
-# whatever their support; it is removed (with the edge/planar features within feature_radius_m) from what
+# neighbours each side), or when at least strong_free_ratio (> 1: never) of them lie in free
+# voxels (below) whatever their support; it is removed (with the edge/planar features within feature_radius_m) from what
 # enters the map and loop registration. Free space is also kept as voxels (free_space_voxels,
 # dynamic/free_space_map.hpp): every keyframe's beams (one per free_space_ray_voxel_m of returns,
 # no-return beams traced no_return_ray_m) mark the free_space_voxel_m voxels they passed, stopping
@@ -75,7 +75,7 @@ dynamic_removal:
   no_return_ray_m: 20.0
   no_return_window_columns: 1
   see_through_margin_m: 0.6
-  strong_free_ratio: 0.8
+  strong_free_ratio: 1.1
   submap_keyframes: 10
   support_radius_m: 0.3
 

@@ -71,7 +71,9 @@ struct DynamicRemovalConfig {
   /// A cluster with this share of its points in free voxels is dynamic whatever its support: a
   /// trail of a mover not removed earlier supports the mover's next positions (and a standing
   /// picker supports itself). Voxels only: a range image sees through a trunk's top by a beam.
-  double strong_free_ratio = 0.8;
+  /// Above 1: off. At 0.8 it removed no more on the simulated demo and scene1-short cuts (DA
+  /// 0.887 without, 0.886 with on scene1-short) and moved their ATE by 1-2 mm.
+  double strong_free_ratio = 1.1;
   /// At the end of the run (Pipeline::finish) the free space of all keyframes, at their final
   /// poses, judges every keyframe's clusters again (movers seen only by later keyframes: a
   /// vehicle parked, then gone); a cluster with at least final_min_free_ratio of its points in
