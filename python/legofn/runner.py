@@ -218,7 +218,7 @@ class RunLoop:
     def finish(self, extra_summary: dict | None = None) -> dict:
         """Writes the run folder; returns summary.json's dict."""
         self.close_streams()
-        return self._write(extra_summary)
+        return self._write(extra_summary, final=True)
 
     def snapshot(self, extra_summary: dict | None = None) -> dict:
         """Writes the run folder of the scans so far; the following scans append to it."""
@@ -231,7 +231,7 @@ class RunLoop:
         )
         return summary
 
-    def _write(self, extra_summary: dict | None) -> dict:
+    def _write(self, extra_summary: dict | None, final: bool = False) -> dict:
         state, pipeline, out = self.state, self.pipeline, self.out
         wall = time.perf_counter() - self._t0
         usage1 = resource.getrusage(resource.RUSAGE_SELF)
@@ -244,6 +244,13 @@ class RunLoop:
         if len(poses) == state.frames_done:
             write_poses_kitti(out / "poses_kitti.txt", poses)
             write_poses_tum(out / "poses_tum.txt", stamps, poses)
+        # At the end, the final pass of dynamic-object removal: movers the last keyframes saw
+        # leave the map (a snapshot mid-run leaves the pipeline as it is).
+        finish_s = 0.0
+        if final and hasattr(pipeline, "finish"):
+            t_finish = time.perf_counter()
+            pipeline.finish()
+            finish_s = time.perf_counter() - t_finish
         events = list(pipeline.loop_events())
         write_loops_csv(out / "loops.csv", events)
         write_loop_poses_csv(out / "loops_poses.csv", events)
@@ -262,6 +269,7 @@ class RunLoop:
             "cpu_percent": round(100.0 * cpu / wall, 1) if wall > 0 else 0.0,
             "peak_rss_mb": round(usage1.ru_maxrss / 1024.0, 1),
             "scans_per_s": round(state.frames_done / wall, 2) if wall > 0 else 0.0,
+            "dynamic_final_pass_s": round(finish_s, 3),
             "path_length_m": round(path_length(poses), 3),
             "loops_tried": len(events),
             "loops_accepted": sum(bool(e["accepted"]) for e in events),

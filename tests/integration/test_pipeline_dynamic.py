@@ -5,13 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from legofn.errors import InputError
-from legofn.eval.dynamic import dynamic_removal_scores
+from legofn.eval.dynamic import dynamic_removal_scores, ghost_points, map_scores
 from legofn.pipeline import Pipeline
 from legofn.sim import simulate
 
 FRAMES = 150  # 15 s of the demo orchard: people walk in the neighbouring aisles, a car drives by
-BOX_MARGIN_M = 0.2  # around each moving box: de-skew and pose errors
-GROUND_CLEARANCE_M = 0.3  # map points this close to a box's bottom are ground, not the object
 
 
 def _run(seq, dynamic_removal: bool) -> Pipeline:
@@ -21,6 +19,7 @@ def _run(seq, dynamic_removal: bool) -> Pipeline:
     )
     for i, scan in enumerate(seq.scans):
         p.process(scan[:, :3], seq.times[i], time=seq.point_times[i])
+    p.finish()
     return p
 
 
@@ -30,29 +29,16 @@ def demo_run():
     return seq, _run(seq, True), _run(seq, False)
 
 
-def points_in_swept_boxes(points: np.ndarray, boxes_per_scan, scans) -> int:
-    """Map points (world = first scan frame) inside a moving object's box at one of the given
-    scans: the volume the objects swept while those scans were taken."""
-    inside = np.zeros(len(points), dtype=bool)
-    for i in scans:
-        for b in boxes_per_scan[i]:
-            T = np.asarray(b["T_ref_box"])
-            q = (points - T[:3, 3]) @ T[:3, :3]
-            half = 0.5 * np.asarray(b["size"])
-            inside |= np.all(np.abs(q) <= half + BOX_MARGIN_M, axis=1) & (
-                q[:, 2] > -half[2] + GROUND_CLEARANCE_M
-            )
-    return int(inside.sum())
-
-
 def test_removed_points_are_the_moving_people(demo_run):
     seq, p, _ = demo_run
     removed = p.removed_dynamic_points()
     assert sum(len(pts) for _, pts in removed) == p.stats()["dynamic_points_removed"] > 0
     assert {i for i, _ in removed} <= set(p.keyframe_scans())
     scores = dynamic_removal_scores(p, seq.labels, seq.scans)
-    # Measured (150 frames; seeds 0 / 1 / 2): precision 0.81 / 0.81 / 0.75, recall 0.49 / 0.33 /
-    # 0.41, static share 8e-5 / 8e-5 / 1e-4 (before the no-return free-space test and 10 views:
+    # Measured before the free-space voxels and the final pass (150 frames; seeds 0 / 1 / 2):
+    # precision 0.81 / 0.81 / 0.75, recall 0.49 / 0.33 / 0.41, static share 8e-5 / 8e-5 / 1e-4
+    # (with them, seed 0 before the supported-cluster rule used voxels only: 0.73, 0.49, 4e-4;
+    # before the no-return free-space test and 10 views:
     # 0.93, 0.05, 2e-5 on seed 0; seeds 1 and 2 removed nearly nothing). Recall is still bounded
     # by occlusion and segmentation: people beyond a tree row are seen through gaps, some only
     # in clusters too small to be kept. Bounds: the lowest of the three seeds with a margin.
@@ -74,14 +60,15 @@ def test_the_map_keeps_fewer_trails_of_people_and_vehicles(demo_run):
     seq, with_removal, without = demo_run
     kf = with_removal.keyframe_scans()
     assert kf == without.keyframe_scans()
-    trail = points_in_swept_boxes(with_removal.map(), seq.boxes, kf)
-    trail_without = points_in_swept_boxes(without.map(), seq.boxes, kf)
+    trail = ghost_points(with_removal.map(), seq.boxes, kf)
+    trail_without = ghost_points(without.map(), seq.boxes, kf)
     assert trail_without > 20, "the scene has no moving objects in view"
-    # Measured (seeds 0 / 1 / 2): 52 of 333, 180 of 413, 47 of 341 points stay (before: 260 of
-    # 287 on seed 0); the bound holds on all three with a margin.
-    assert trail <= 0.5 * trail_without, (trail, trail_without)
-    # The static map is the same: removal only takes out what moved. Measured: 1.6 / 1.3 / 1.8 %
-    # fewer map voxels, the trails and the features within feature_radius_m of removed points.
+    # Measured (seeds 0 / 1 / 2): 17 of 346, 171 of 421, 23 of 291 points stay (before the
+    # voxel free space and the final pass: 52 of 333, 180 of 413, 47 of 341).
+    assert trail <= 0.15 * trail_without, (trail, trail_without)
+    # The static map is the same: removal only takes out what moved. Measured before the voxels
+    # and the final pass: 1.6 / 1.3 / 1.8 % fewer map voxels (with them: 2.0 / 1.6 / 1.8 %), the
+    # trails and the features within feature_radius_m of removed points.
     assert len(with_removal.map()) >= 0.97 * len(without.map())
 
 
@@ -92,3 +79,19 @@ def test_scores_check_their_input(demo_run):
     bad = [np.zeros(3, dtype=np.uint32)] * len(seq.scans)
     with pytest.raises(InputError, match="labels for"):
         dynamic_removal_scores(p, bad, seq.scans)
+
+
+def test_map_keeps_the_static_points_and_loses_the_moving_ones(demo_run):
+    seq, with_removal, without = demo_run
+    on = map_scores(with_removal, seq.labels, seq.scans, seq.boxes)
+    off = map_scores(without, seq.labels, seq.scans, seq.boxes)
+    # Without removal nothing is removed: every static point kept, no dynamic one removed.
+    assert off["SA"] == 1.0 and off["DA"] == 0.0, off
+    assert off["dynamic_points_scored"] > 100, "the map holds no moving objects"
+    # Measured (150 frames; seeds 0 / 1 / 2): SA 0.996 / 0.995 / 0.997, DA 0.90 / 0.69 / 0.91
+    # (seed 1: a vehicle on the track beyond the last row, seen through few gaps).
+    assert on["SA"] >= 0.99, on
+    assert on["DA"] >= 0.8, on
+    assert on["ghost_points"] == ghost_points(
+        with_removal.map(), seq.boxes, with_removal.keyframe_scans()
+    )
