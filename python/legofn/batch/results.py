@@ -11,16 +11,9 @@ import os
 from collections import defaultdict
 from pathlib import Path
 
+from legofn.eval.table import ALGORITHM_NAMES
 from legofn.runner import atomic_write_text
 
-ALGORITHM_NAMES = {
-    "fn": "LeGO-LOAM-FN",
-    "icp": "LeGO-LOAM (ICP loops)",
-    "gicp": "LeGO-LOAM (GICP loops)",
-    "none": "LeGO-LOAM (no loops)",
-    "kiss-icp": "KISS-ICP",
-    "kiss-slam": "KISS-SLAM",
-}
 # (key, Table 1 title, decimals)
 METRICS = [
     ("path_length_m", "Path Length (m)", 3),
