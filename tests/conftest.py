@@ -5,7 +5,8 @@ together, the CLI, files in and out, short pipeline runs. tests/acceptance: accu
 runs against ground truth. Each test gets its level's marker (`pytest -m unit`).
 
 Tests that read ../shared/data (the public recordings beside the checkout) skip with a message
-where it is absent; a test reads it when its code names a module-level path under it.
+where it is absent; a test reads it when its code, or a fixture it uses, names a module-level
+path under it.
 """
 
 from __future__ import annotations
@@ -34,6 +35,30 @@ def _missing_data_paths(module) -> dict[str, Path]:
     return out
 
 
+def _source(func) -> str:
+    try:
+        return inspect.getsource(func)
+    except (OSError, TypeError):
+        return ""
+
+
+def _with_helpers(source: str, module, depth: int = 3) -> str:
+    """source plus the module's own functions it calls (load_scan() reading KITTI), a few deep."""
+    helpers = {
+        name: f
+        for name, f in vars(module).items()
+        if inspect.isfunction(f) and f.__module__ == module.__name__
+    }
+    seen: set[str] = set()
+    for _ in range(depth):
+        called = [n for n in helpers if n not in seen and n in source]
+        if not called:
+            break
+        seen.update(called)
+        source += "".join(_source(helpers[n]) for n in called)
+    return source
+
+
 def pytest_collection_modifyitems(config, items):
     missing_by_module: dict[str, dict[str, Path]] = {}
     for item in items:
@@ -46,10 +71,11 @@ def pytest_collection_modifyitems(config, items):
         missing = missing_by_module[module.__name__]
         if not missing:
             continue
-        try:
-            source = inspect.getsource(item.function)
-        except (OSError, TypeError):
-            continue
+        source = _source(item.function)
+        # ... and the fixtures it uses (a module fixture that loads the data).
+        for defs in getattr(item, "_fixtureinfo", None).name2fixturedefs.values():
+            source += "".join(_source(d.func) for d in defs)
+        source = _with_helpers(source, module)
         used = [name for name in missing if name in source]
         if used:
             path = missing[used[0]]

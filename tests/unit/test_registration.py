@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +48,14 @@ def _pairs() -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
     return pairs
 
 
-PAIRS = _pairs()
+PAIR_NAMES = ["av2", "kitti198-199", "kitti94-95"]  # sorted
+# Every test here registers real scans: skip the module, with its reason, without the data.
+pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason=f"needs {DATA} (shared data absent)")
+
+
+@functools.cache
+def pairs() -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    return _pairs()
 
 
 def _perturbed(T: np.ndarray, seed: int) -> np.ndarray:
@@ -66,11 +74,11 @@ def _errors(T: np.ndarray, T_true: np.ndarray) -> tuple[float, float]:
     return float(np.linalg.norm(D[:3, 3])), float(angle)
 
 
-@pytest.mark.parametrize("pair", sorted(PAIRS))
+@pytest.mark.parametrize("pair", PAIR_NAMES)
 @pytest.mark.parametrize("method", ["gicp", "faster_gicp", "ndt", "fn"])
 def test_real_pair_within_2cm_and_0_1deg(pair: str, method: str) -> None:
-    source, target, T_true = PAIRS[pair]
-    init = _perturbed(T_true, seed=sorted(PAIRS).index(pair))
+    source, target, T_true = pairs()[pair]
+    init = _perturbed(T_true, seed=PAIR_NAMES.index(pair))
     r = align(source, target, method=method, init=init, num_threads=2)
     t_err, r_err = _errors(r.T_target_source, T_true)
     assert r.converged
@@ -80,7 +88,7 @@ def test_real_pair_within_2cm_and_0_1deg(pair: str, method: str) -> None:
 
 
 def test_inverse_pair_gives_inverse_transform() -> None:
-    source, target, T_true = PAIRS["kitti198-199"]
+    source, target, T_true = pairs()["kitti198-199"]
     T_inv = np.linalg.inv(T_true)
     r = align(target, source, method="gicp", init=_perturbed(T_inv, seed=3))
     t_err, r_err = _errors(r.T_target_source, T_inv)
@@ -88,7 +96,7 @@ def test_inverse_pair_gives_inverse_transform() -> None:
 
 
 def test_result_shapes_and_determinism() -> None:
-    source, target, T_true = PAIRS["kitti94-95"]
+    source, target, T_true = pairs()["kitti94-95"]
     a = align(source, target, method="faster_gicp", init=T_true, num_threads=1)
     b = align(source, target, method="faster_gicp", init=T_true, num_threads=2)
     assert a.T_target_source.shape == (4, 4) and a.information.shape == (6, 6)
@@ -120,7 +128,7 @@ def test_fn_polish_ends_at_gicps_optimum_and_the_papers_fn_stays_available(pair:
     """fn polishes NDT's result with GICP on every source point (an engineering choice, see
     docs/benchmarks.md): it ends where gicp ends, to within both runs' 1e-4 convergence steps
     (1 mm, 0.005 degrees allow for that). gicp_polish=False is the paper's fn: NDT's result."""
-    source, target, T_true = PAIRS[pair]
+    source, target, T_true = pairs()[pair]
     init = _perturbed(T_true, seed=7)
     gicp = align(source, target, method="gicp", init=init)
     fn = align(source, target, method="fn", init=init)
