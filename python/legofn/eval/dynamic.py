@@ -20,6 +20,18 @@ def _nearest_index(points: np.ndarray, cloud: np.ndarray, chunk: int = 256) -> n
     return out
 
 
+def _scan_with_labels(scans, labels_per_scan, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """Scan i's (N, 3) input points and its N labels, or an InputError saying what is missing."""
+    try:
+        cloud = np.asarray(scans[i], dtype=np.float64)[:, :3]
+        labels = np.asarray(labels_per_scan[i]).reshape(-1)
+    except (IndexError, KeyError):
+        raise InputError(None, f"keyframe scan {i} has no points or labels") from None
+    if len(labels) != len(cloud):
+        raise InputError(None, f"scan {i}: {len(labels)} labels for {len(cloud)} points")
+    return cloud, labels
+
+
 def dynamic_removal_scores(
     pipeline,
     labels_per_scan,
@@ -43,13 +55,7 @@ def dynamic_removal_scores(
     n_removed = n_removed_dynamic = 0
     hit_dynamic = hit_static = total_dynamic = total_static = 0
     for i in pipeline.keyframe_scans():
-        try:
-            cloud = np.asarray(scans[i], dtype=np.float64)[:, :3]
-            labels = np.asarray(labels_per_scan[i]).reshape(-1)
-        except (IndexError, KeyError):
-            raise InputError(None, f"keyframe scan {i} has no points or labels") from None
-        if len(labels) != len(cloud):
-            raise InputError(None, f"scan {i}: {len(labels)} labels for {len(cloud)} points")
+        cloud, labels = _scan_with_labels(scans, labels_per_scan, i)
         is_dynamic = labels == dynamic_label
         total_dynamic += int(is_dynamic.sum())
         total_static += int((~is_dynamic).sum())
@@ -104,13 +110,7 @@ def labelled_cloud(trajectory, labels_per_scan, scans, scan_indices):
     their labels: the ground truth a cleaned map is scored against."""
     pts, labs = [], []
     for i in scan_indices:
-        try:
-            cloud = np.asarray(scans[i], dtype=np.float64)[:, :3]
-            labels = np.asarray(labels_per_scan[i]).reshape(-1)
-        except (IndexError, KeyError):
-            raise InputError(None, f"keyframe scan {i} has no points or labels") from None
-        if len(labels) != len(cloud):
-            raise InputError(None, f"scan {i}: {len(labels)} labels for {len(cloud)} points")
+        cloud, labels = _scan_with_labels(scans, labels_per_scan, i)
         T = np.asarray(trajectory[i])
         pts.append(cloud @ T[:3, :3].T + T[:3, 3])
         labs.append(labels)
