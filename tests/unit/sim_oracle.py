@@ -1,10 +1,10 @@
-"""The numpy reference of the simulator's ray caster (legofn.sim.raycast, C++): vectorised and
-exact, slower; test_sim.py checks the C++ caster against it.
+"""Oracle for the simulator's C++ ray caster: the same sweep cast by plain numpy.
 
 Culling: each primitive's horizontal circle and z extent give an azimuth span and an elevation
 span as seen from the sensor; only the rays of the range-image window inside both spans are
 tested (padded by the sensor's tilt, its yaw change and its travel during the sweep). The ray
-casting is exact for each candidate pair; the nearest hit per ray wins.
+casting is exact for each candidate pair; the nearest hit per ray wins. The ground crossing is
+bracketed, marched, refined by false position and polished by Newton, as in C++.
 """
 
 from __future__ import annotations
@@ -13,8 +13,70 @@ import numpy as np
 from legofn.sim.raycast import Hits, SensorRays
 from legofn.sim.scene import BOX, CYLINDER, ELLIPSOID, GROUND, Prims
 
-# Primitives are cast nearest first; a farther band skips rays already stopped in front of it.
-_BANDS_M = (0.0, 5.0, 12.0, 30.0, np.inf)
+# Samples per ray over the range bracket where it can meet the ground.
+_MARCH_SAMPLES = 10
+
+
+def _ground_f(ground, o: np.ndarray, d: np.ndarray, r: np.ndarray) -> np.ndarray:
+    p = o + r[:, None] * d
+    return p[:, 2] - ground.height(p[:, 0], p[:, 1])
+
+
+def _ground_newton(ground, o: np.ndarray, d: np.ndarray, r: np.ndarray, steps: int) -> np.ndarray:
+    for _ in range(steps):
+        p = o + r[:, None] * d
+        gx, gy = ground.gradient(p[:, 0], p[:, 1])
+        df = d[:, 2] - gx * d[:, 0] - gy * d[:, 1]
+        step = (p[:, 2] - ground.height(p[:, 0], p[:, 1])) / np.where(np.abs(df) > 1e-6, df, -1e-6)
+        r = r - np.clip(step, -0.5, 0.5)
+    return r
+
+
+def ground_intersect(
+    ground, origins: np.ndarray, dirs: np.ndarray, max_range_m: float
+) -> np.ndarray:
+    """Range of the first ground crossing of each unit ray (inf if none within range).
+
+    A ray can cross the ground only between the ranges where it passes the highest and the
+    lowest ground height; march over that bracket to find the first sign change of
+    f(r) = z(r) - h(x(r), y(r)), refine by false position (Illinois), polish with Newton.
+    """
+    t = np.full(len(origins), np.inf)
+    dz = dirs[:, 2]
+    oz = origins[:, 2]
+    with np.errstate(divide="ignore"):
+        inv = np.where(dz < -1e-9, -1.0 / np.minimum(dz, -1e-9), np.inf)
+    hi, lo = (
+        ground.max_height_m + 1e-3,
+        ground.min_height_m - 1e-3,
+    )  # strict brackets on flat ground
+    r_a = np.where(oz > hi, (oz - hi) * inv, 0.0)
+    r_b = np.where(dz < -1e-9, (oz - lo) * inv, max_range_m)
+    r_b = np.minimum(r_b, max_range_m)
+    cand = np.flatnonzero(r_a < r_b)
+    if len(cand) == 0:
+        return t
+    o, d = origins[cand], dirs[cand]
+    r = r_a[cand, None] + (r_b - r_a)[cand, None] * np.linspace(0, 1, _MARCH_SAMPLES)[None]
+    pts = o[:, None, :] + r[..., None] * d[:, None, :]
+    f = pts[..., 2] - ground.height(pts[..., 0], pts[..., 1])
+    below = f < 0
+    hit = below.any(1) & (f[:, 0] >= 0)
+    k = np.argmax(below, 1)[hit]
+    o, d, r, f = o[hit], d[hit], r[hit], f[hit]
+    rows = np.arange(len(k))
+    a, fa = r[rows, k - 1], f[rows, k - 1]
+    b, fb = r[rows, k], f[rows, k]
+    for _ in range(6):
+        c = b - fb * (b - a) / np.where(fb != fa, fb - fa, 1e-12)
+        fc = _ground_f(ground, o, d, c)
+        left = fc * fb < 0  # root between c and b: c replaces a
+        a = np.where(left, b, a)
+        fa = np.where(left, fb, fa * 0.5)  # Illinois: halve the stale end
+        b, fb = c, fc
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    t[cand[hit]] = np.clip(_ground_newton(ground, o, d, b, 2), lo, hi)
+    return t
 
 
 def _intersect(p: Prims, idx: np.ndarray, o: np.ndarray, d: np.ndarray, rng, porous: bool):
@@ -122,12 +184,13 @@ _BANDS_M = (0.0, 5.0, 12.0, 30.0, np.inf)
 
 
 def cast_numpy(prims, ground, sensor, origins, rotations, rng, porous=True) -> Hits:
-    """As legofn.sim.raycast.cast, in numpy; only the random leaf depths differ."""
+    """The sweep cast by plain numpy: every candidate (primitive, ray) pair is intersected
+    exactly, nearest first; leaf depths are drawn from rng (not the C++ caster's hash)."""
     rows, cols = sensor.shape
     dirs = np.einsum("cij,rcj->rci", rotations, sensor.dirs).reshape(-1, 3)
     orig = np.broadcast_to(origins[None], (rows, cols, 3)).reshape(-1, 3)
     n_rays = rows * cols
-    rng_m = ground.intersect(orig, dirs, sensor.max_range_m)
+    rng_m = ground_intersect(ground, orig, dirs, sensor.max_range_m)
     label = np.full(n_rays, GROUND, dtype=np.uint32)
     refl = np.full(n_rays, 0.25)
     foliage = np.zeros(n_rays, dtype=bool)

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import sim_oracle
 from legofn.errors import InputError
 from legofn.sensors import load_preset
 from legofn.sim import raycast, scenarios, simulate, write_kitti
@@ -28,6 +27,7 @@ from legofn.sim.scene import (
 )
 from legofn.sim.simulator import find_revisits
 from legofn.sim.trajectory import gnss_to_tum, read_track, write_tum
+from sim_oracle import cast_numpy
 
 DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "data"
 
@@ -41,7 +41,7 @@ def _cast(prims: list[Prims], preset: str = "vlp16") -> tuple[raycast.Hits, rayc
     cols = rays.shape[1]
     origins = np.tile([0.0, 0.0, 1.0], (cols, 1))
     rot = np.tile(np.eye(3), (cols, 1, 1))
-    return raycast.cast(prims, _flat_ground(), rays, origins, rot, np.random.default_rng(0)), rays
+    return raycast.cast(prims, _flat_ground(), rays, origins, rot, 0), rays
 
 
 def test_ray_hits_known_cylinder_and_box_at_exact_range():
@@ -79,15 +79,15 @@ def test_porous_crown_returns_from_inside_and_lets_beams_through():
     assert np.mean(porous.label[inside] != CANOPY) > 0.05  # some beams pass through
 
 
-def test_cpp_ray_caster_agrees_with_the_numpy_oracle():
+def test_cpp_ray_caster_agrees_with_the_numpy_oracle_on_a_scene():
     seq = simulate("demo", seed=0, frames=1, stride=150, realism="off")
     sc = seq.scene
     rays = raycast.SensorRays.from_preset(load_preset("rs16"))
     rot, pos = seq.trajectory.pose(seq.times[0] + rays.column_time_s)
     prims = [sc.cylinders, sc.boxes, sc.crowns]
     hits = [
-        cast(prims, sc.ground, rays, pos, rot, np.random.default_rng(0), False)
-        for cast in (raycast.cast, sim_oracle.cast_numpy)
+        raycast.cast(prims, sc.ground, rays, pos, rot, 0, False),
+        cast_numpy(prims, sc.ground, rays, pos, rot, np.random.default_rng(0), False),
     ]
     fin = [np.isfinite(h.range_m) for h in hits]
     assert np.mean(fin[0] == fin[1]) > 0.999 and fin[0].sum() > 10000

@@ -14,6 +14,10 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kPi = 3.14159265358979323846;
+// Leaf-sized cells of a crown (m): rays entering a crown through the same cell meet the same
+// leaf at the same depth. Real VLP-16 sweeps of an orchard taken 1 s apart from a standing
+// platform repeat their canopy ranges to ~1 cm (docs/simulator.md): the leaves stay put.
+constexpr double kLeafCellM = 0.06;
 
 /// Two uniform numbers in [0, 1) from a key (splitmix64): leaf depths do not depend on the
 /// order in which rays and primitives are visited.
@@ -87,8 +91,13 @@ Hit intersect(const PrimitiveSet& s, Eigen::Index i, const Vec3& o, const Vec3& 
   if (opt.porous_foliage && density > 0) {
     // Beer-Lambert foliage: exponential free path with mean 1/density inside the crown; a
     // leaf's orientation is random, so |cos(incidence)| is uniform on [0, 1].
+    const Vec3 entry = (lo + std::max(t_in, 0.0) * ld) / kLeafCellM;
+    std::uint64_t cell = key;
+    for (int k = 0; k < 3; ++k)
+      cell = (cell ^ static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(entry[k])))) *
+             0x100000001B3ull;  // FNV-style mixing of the cell index
     double u1 = 0.0, u2 = 0.0;
-    hashUniform(key, &u1, &u2);
+    hashUniform(cell, &u1, &u2);
     const double t = std::max(t_in, 0.0) - std::log1p(-u1) / density;
     if (t_out <= 0 || t >= t_out) return h;
     h.t = t;
@@ -220,9 +229,9 @@ CastResult castSweep(const std::vector<PrimitiveSet>& sets, const HeightGrid& gr
         const Eigen::Index c = ((it.w.col0 + j) % cols + cols) % cols;
         const Eigen::Index ray = k * cols + c;
         if (out.range_m(ray) <= it.w.near_m) continue;
-        const std::uint64_t key =
-            options.seed * 0x100000001B3ull ^ (static_cast<std::uint64_t>(ray) << 32) ^
-            (static_cast<std::uint64_t>(it.set) << 28) ^ static_cast<std::uint64_t>(it.prim);
+        const std::uint64_t key = options.seed * 0x100000001B3ull ^
+                                  (static_cast<std::uint64_t>(it.set) << 40) ^
+                                  static_cast<std::uint64_t>(it.prim);
         const Hit h =
             intersect(s, it.prim, origin(c), dirs[static_cast<size_t>(ray)], options, key);
         if (h.t < out.range_m(ray) && h.t >= 0.5 * sweep.min_range_m) {

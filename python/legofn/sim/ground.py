@@ -1,13 +1,10 @@
-"""Uneven ground: a bilinear height grid (slope, bumps, roughness) and ray intersection."""
+"""Uneven ground: a bilinear height grid (slope, bumps, roughness)."""
 
 from __future__ import annotations
 
 import dataclasses
 
 import numpy as np
-
-# Samples per ray over the range bracket where it can meet the ground.
-_MARCH_SAMPLES = 10
 
 
 @dataclasses.dataclass
@@ -87,62 +84,3 @@ class Ground:
         gx, gy = self.gradient(x, y)
         n = np.stack([-gx, -gy, np.ones_like(gx)], -1)
         return n / np.linalg.norm(n, axis=-1, keepdims=True)
-
-    def _f(self, o: np.ndarray, d: np.ndarray, r: np.ndarray) -> np.ndarray:
-        p = o + r[:, None] * d
-        return p[:, 2] - self.height(p[:, 0], p[:, 1])
-
-    def _newton(self, o: np.ndarray, d: np.ndarray, r: np.ndarray, steps: int) -> np.ndarray:
-        for _ in range(steps):
-            p = o + r[:, None] * d
-            gx, gy = self.gradient(p[:, 0], p[:, 1])
-            df = d[:, 2] - gx * d[:, 0] - gy * d[:, 1]
-            step = (p[:, 2] - self.height(p[:, 0], p[:, 1])) / np.where(
-                np.abs(df) > 1e-6, df, -1e-6
-            )
-            r = r - np.clip(step, -0.5, 0.5)
-        return r
-
-    def intersect(self, origins: np.ndarray, dirs: np.ndarray, max_range_m: float) -> np.ndarray:
-        """Range of the first ground crossing of each unit ray (inf if none within range).
-
-        A ray can cross the ground only between the ranges where it passes the highest and the
-        lowest ground height; march over that bracket to find the first sign change of
-        f(r) = z(r) - h(x(r), y(r)), refine by false position (Illinois), polish with Newton.
-        """
-        t = np.full(len(origins), np.inf)
-        dz = dirs[:, 2]
-        oz = origins[:, 2]
-        with np.errstate(divide="ignore"):
-            inv = np.where(dz < -1e-9, -1.0 / np.minimum(dz, -1e-9), np.inf)
-        hi, lo = (
-            self.max_height_m + 1e-3,
-            self.min_height_m - 1e-3,
-        )  # strict brackets on flat ground
-        r_a = np.where(oz > hi, (oz - hi) * inv, 0.0)
-        r_b = np.where(dz < -1e-9, (oz - lo) * inv, max_range_m)
-        r_b = np.minimum(r_b, max_range_m)
-        cand = np.flatnonzero(r_a < r_b)
-        if len(cand) == 0:
-            return t
-        o, d = origins[cand], dirs[cand]
-        r = r_a[cand, None] + (r_b - r_a)[cand, None] * np.linspace(0, 1, _MARCH_SAMPLES)[None]
-        pts = o[:, None, :] + r[..., None] * d[:, None, :]
-        f = pts[..., 2] - self.height(pts[..., 0], pts[..., 1])
-        below = f < 0
-        hit = below.any(1) & (f[:, 0] >= 0)
-        k = np.argmax(below, 1)[hit]
-        o, d, r, f = o[hit], d[hit], r[hit], f[hit]
-        rows = np.arange(len(k))
-        a, fa = r[rows, k - 1], f[rows, k - 1]
-        b, fb = r[rows, k], f[rows, k]
-        for _ in range(6):
-            c = b - fb * (b - a) / np.where(fb != fa, fb - fa, 1e-12)
-            fc = self._f(o, d, c)
-            left = fc * fb < 0  # root between c and b: c replaces a
-            a = np.where(left, b, a)
-            fa = np.where(left, fb, fa * 0.5)  # Illinois: halve the stale end
-            b, fb = c, fc
-        lo, hi = np.minimum(a, b), np.maximum(a, b)
-        t[cand[hit]] = np.clip(self._newton(o, d, b, 2), lo, hi)
-        return t

@@ -1,9 +1,6 @@
-"""Vectorised ray casting of one sweep against the ground and the scene's primitives.
-
-Culling: each primitive's horizontal circle and z extent give an azimuth span and an elevation
-span as seen from the sensor; only the rays of the range-image window inside both spans are
-tested (padded by the sensor's tilt, its yaw change and its travel during the sweep). The ray
-casting is exact for each candidate pair; the nearest hit per ray wins.
+"""Ray casting of one sweep against the ground and the scene's primitives, by the C++ caster
+(`legofn::sim::castSweep`, cpp/src/sim/raycast.cpp). tests/unit/sim_oracle.py keeps a plain numpy
+caster as the oracle that the tests check it against.
 """
 
 from __future__ import annotations
@@ -12,6 +9,7 @@ import dataclasses
 
 import numpy as np
 
+from legofn._core import sim_cast_sweep as _core_cast
 from legofn.sensors import SensorPreset
 from legofn.sim.ground import Ground
 from legofn.sim.scene import GROUND, Prims
@@ -54,13 +52,16 @@ class SensorRays:
 @dataclasses.dataclass
 class Hits:
     """Per ray (rows, cols): range (inf = no return), label, reflectivity, cosine of the
-    incidence angle, whether it came from porous foliage, and the ground-only range."""
+    incidence angle, whether it came from porous foliage, the world point hit (rows, cols, 3;
+    NaN for no return) and the ray's world direction (rows, cols, 3)."""
 
     range_m: np.ndarray
     label: np.ndarray
     reflectivity: np.ndarray
     cos_incidence: np.ndarray
     foliage: np.ndarray
+    point_world: np.ndarray | None = None
+    dir_world: np.ndarray | None = None
 
 
 def cast(
@@ -69,21 +70,15 @@ def cast(
     sensor: SensorRays,
     origins: np.ndarray,
     rotations: np.ndarray,
-    rng: np.random.Generator,
+    leaf_seed: int,
     porous: bool = True,
 ) -> Hits:
     """Casts every beam of one sweep; origins (cols, 3) and rotations (cols, 3, 3) are the
     sensor pose at each column's firing time (equal for all columns without motion distortion).
-    The C++ caster (legofn._core); tests/unit/sim_oracle.py holds the numpy reference it is
-    checked against."""
-    return _cast_cpp(prims, ground, sensor, origins, rotations, rng, porous)
-
-
-def _cast_cpp(prims, ground, sensor, origins, rotations, rng, porous) -> Hits:
-    from legofn._core import sim_cast_sweep
-
+    Leaf depths are a hash of (leaf_seed, primitive, where the ray enters the crown): keep the
+    seed for a scene, and its foliage stays put from sweep to sweep."""
     rows, cols = sensor.shape
-    rng_m, set_, idx, cos_inc, foliage = sim_cast_sweep(
+    rng_m, set_, idx, cos_inc, foliage = _core_cast(
         [(p.kind, p.center, p.size, p.yaw_rad, p.density_per_m) for p in prims],
         ground.heights_m,
         float(ground.origin_xy_m[0]),
@@ -96,7 +91,7 @@ def _cast_cpp(prims, ground, sensor, origins, rotations, rng, porous) -> Hits:
         sensor.min_range_m,
         sensor.max_range_m,
         porous,
-        int(rng.integers(0, 2**63)),
+        int(leaf_seed) % 2**63,
     )
     label = np.full(rows * cols, GROUND, dtype=np.uint32)
     refl = np.full(rows * cols, 0.25)
@@ -105,10 +100,15 @@ def _cast_cpp(prims, ground, sensor, origins, rotations, rng, porous) -> Hits:
         label[sel] = p.label[idx[sel]]
         refl[sel] = p.reflectivity[idx[sel]]
     shape = (rows, cols)
+    rng_m = rng_m.reshape(shape)
+    dirs = np.einsum("cij,rcj->rci", rotations, sensor.dirs)
+    r = np.where(np.isfinite(rng_m), rng_m, np.nan)
     return Hits(
-        rng_m.reshape(shape),
+        rng_m,
         label.reshape(shape),
         refl.reshape(shape),
         cos_inc.reshape(shape),
         foliage.reshape(shape).astype(bool),
+        origins[None] + r[..., None] * dirs,
+        dirs,
     )

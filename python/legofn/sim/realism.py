@@ -15,17 +15,18 @@ class Realism:
     """Effects applied to the ideal ray casting. `Realism.off()` gives a rigid, noiseless world."""
 
     porous_foliage: bool = True  # beams enter crowns, stop at random leaves or pass through
-    wind_sway_m: float = 0.05  # crown displacement amplitude between scans
-    leaf_flutter_m: float = 0.02  # extra range jitter (std) of leaf returns
+    wind_sway_m: float = 0.0  # crown displacement amplitude between scans (a windy day: 0.05)
+    leaf_flutter_m: float = 0.0  # extra range jitter (std) of leaf returns (a windy day: 0.02)
     mixed_pixel_prob: float = 0.5  # chance that a depth edge yields a point between the surfaces
     mixed_pixel_edge_m: float = 0.3  # range jump that counts as a depth edge
-    range_noise_m: float = 0.012  # range std at short range and normal incidence
+    range_noise_m: float = 0.008  # range std at short range and normal incidence
     range_noise_per_m: float = 0.0002  # extra std per metre of range
     incidence_noise_m: float = 0.01  # extra std times (1/cos(incidence) - 1), capped at 5
     dropout_prob: float = 0.01  # random missing returns
-    grazing_dropout_prob: float = 0.3  # extra dropout at grazing incidence, times (1 - cos)^4
-    far_dropout_prob: float = 0.4  # extra dropout of dark targets near the maximum range
-    grass_height_m: float = 0.12  # beams stop inside a grass layer, re-drawn every scan
+    weak_echo_dropout: bool = True  # echoes too weak to detect are lost (see apply)
+    grass_height_m: float = 0.12  # height of the grass clumps where beams stop (world-fixed)
+    grass_cover: float = 0.06  # share of the floor under grass clumps
+    floor_relief_m: float = 0.012  # std of the floor's cm-scale relief (0.1-1 m wavelengths)
     motion_distortion: bool = True  # points measured along the sweep from the moving sensor
     ground_bumps_m: float = 0.08  # std of ground bumps (wavelength ~15 m)
     ground_roughness_m: float = 0.02  # std of short-wavelength ground roughness
@@ -43,9 +44,9 @@ class Realism:
             range_noise_per_m=0.0,
             incidence_noise_m=0.0,
             dropout_prob=0.0,
-            grazing_dropout_prob=0.0,
-            far_dropout_prob=0.0,
+            weak_echo_dropout=False,
             grass_height_m=0.0,
+            floor_relief_m=0.0,
             motion_distortion=False,
             ground_bumps_m=0.0,
             ground_roughness_m=0.0,
@@ -61,33 +62,102 @@ class Realism:
         return dataclasses.replace(self, **overrides)
 
 
+def _cell_uniform(p: np.ndarray, cell_m: float, seed: int) -> np.ndarray:
+    """A uniform number in [0, 1) per world cell of cell_m: splitmix64 of the cell index of
+    the points p (n, 2 or 3)."""
+    idx = np.floor(np.asarray(p) / cell_m).astype(np.int64).view(np.uint64)
+    z = np.full(len(idx), np.uint64(seed % 2**63))
+    with np.errstate(over="ignore"):
+        for k, m in enumerate((0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9)):
+            if k < idx.shape[1]:
+                z ^= idx[:, k] * np.uint64(m)
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        z ^= z >> np.uint64(31)
+    return (z >> np.uint64(11)).astype(np.float64) * 2.0**-53
+
+
+def floor_height(r: Realism, x: np.ndarray, y: np.ndarray, seed: int) -> np.ndarray:
+    """Height above the smooth ground where a beam meets the floor at world (x, y): the soil's
+    relief at 0.1-1 m wavelengths plus, on the clumps that grass covers, the height where the
+    beam meets the blades. Fixed in the world, like the floor of a real orchard: from a
+    standing platform, real VLP-16 floor returns repeat to 7-8 mm (the sensor's noise)."""
+    out = np.zeros(np.shape(x))
+    if r.floor_relief_m > 0:
+        k = 16
+        w = np.random.default_rng([seed, 11])
+        wl, ang, ph = w.uniform(0.1, 1.0, k), w.uniform(0, np.pi, k), w.uniform(0, 2 * np.pi, k)
+        for lam, a, p in zip(wl, ang, ph, strict=True):
+            out += np.sin(2 * np.pi * (np.cos(a) * x + np.sin(a) * y) / lam + p)
+        out *= r.floor_relief_m * np.sqrt(2.0 / k)
+    if r.grass_height_m > 0 and r.grass_cover > 0:
+        xy = np.column_stack([x, y])
+        clump = _cell_uniform(xy, 0.1, seed) < r.grass_cover
+        top = r.grass_height_m * (0.3 + _cell_uniform(xy, 0.03, seed + 1))  # blades
+        out += np.where(clump, top, 0.0)
+    return out
+
+
+_FLOOR_SAMPLES = 24  # samples along the last stretch of a floor beam, through the grass layer
+_FLOOR_PATH_MAX_M = 3.0
+
+
+def _floor_echo(h: Hits, r: Realism, rng_m: np.ndarray, cos: np.ndarray, seed: int) -> np.ndarray:
+    """Ranges of floor beams stopped by the relief and the grass clumps (floor_height) before
+    the smooth ground. The beam's last stretch, where it is within the tallest clump's height
+    above the ground, is sampled: the echo comes from the first sample (seen from the sensor)
+    where the floor stands as high as the beam. Near grazing incidence that stretch is metres
+    long and crosses many clumps, so far floor rings scatter along the beam, as real ones on
+    grass do; at steep incidence the echo is the clump or soil straight under the beam."""
+    out = rng_m.copy()
+    g = (h.label == GROUND) & np.isfinite(rng_m)
+    p, d, c = h.point_world[g], h.dir_world[g], cos[g]
+    top = max(r.grass_height_m * 1.3, 3 * r.floor_relief_m)
+    path = np.minimum(top / c, _FLOOR_PATH_MAX_M)
+    s = path[:, None] * np.linspace(1.0, 0.0, _FLOOR_SAMPLES)[None]  # back from the soil
+    q = p[:, None, :2] - s[..., None] * d[:, None, :2]
+    floor = floor_height(r, q[..., 0].ravel(), q[..., 1].ravel(), seed).reshape(s.shape)
+    blocked = floor >= s * c[:, None]  # the beam's height above the smooth ground there
+    first = np.argmax(blocked, axis=1)
+    hit = blocked[np.arange(len(first)), first]
+    soil = floor[:, -1] / c  # no clump on the way: the relief under the beam
+    out[g] -= np.where(hit, s[np.arange(len(first)), first], np.clip(soil, -1.0, 1.0))
+    return out
+
+
 def apply(
-    h: Hits, sensor: SensorRays, r: Realism, rng: np.random.Generator
+    h: Hits, sensor: SensorRays, r: Realism, rng: np.random.Generator, world_seed: int = 0
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Measured range (rows, cols; inf = no return) and intensity in [0, 1] from ideal hits."""
+    """Measured range (rows, cols; inf = no return) and intensity in [0, 1] from ideal hits.
+    Noise, dropouts and mixed pixels are drawn from rng (new every sweep); the floor's relief
+    and grass from world_seed (fixed for a scene, see floor_height)."""
     rows, cols = sensor.shape
     rng_m = h.range_m.copy()
     cos = np.clip(h.cos_incidence, 0.02, 1.0)
-    if r.grass_height_m > 0:
-        # A beam crosses a grass layer of height h along h / cos(incidence) (capped) and stops
-        # at a random blade; blade heights change between scans.
-        g = h.label == GROUND
-        layer = np.minimum(r.grass_height_m * rng.uniform(0.3, 1.3, g.sum()) / cos[g], 1.0)
-        rng_m[g] -= rng.uniform(0, 1, g.sum()) * layer
+    if (r.grass_height_m > 0 or r.floor_relief_m > 0) and h.point_world is not None:
+        rng_m = _floor_echo(h, r, rng_m, cos, world_seed)
     if r.mixed_pixel_prob > 0:
-        # At a depth edge the beam footprint covers both surfaces; the echo lands in between.
+        # At a depth edge the beam footprint covers both surfaces; the echo lands in between,
+        # where the share of the footprint on each puts it. That share is set by where the edge
+        # is, so it is drawn from the near surface's point in the world (2 cm cells), not anew
+        # every sweep: a standing sensor sees the same mixed pixels sweep after sweep.
         nxt = np.roll(rng_m, -1, axis=1)
         both = np.isfinite(rng_m) & np.isfinite(nxt)
         jump = np.abs(np.where(both, nxt, 0) - np.where(both, rng_m, 0))
-        edge = both & (jump > r.mixed_pixel_edge_m)
-        edge &= rng.random((rows, cols)) < r.mixed_pixel_prob
-        er, ec = np.nonzero(edge)
+        er, ec = np.nonzero(both & (jump > r.mixed_pixel_edge_m))
         ec2 = (ec + 1) % cols
         far_is_next = rng_m[er, ec2] > rng_m[er, ec]
-        fc = np.where(far_is_next, ec2, ec)
+        fc, nc = np.where(far_is_next, ec2, ec), np.where(far_is_next, ec, ec2)
+        if h.point_world is not None:
+            u = _cell_uniform(h.point_world[er, nc], 0.02, world_seed)
+            share = _cell_uniform(h.point_world[er, nc], 0.02, world_seed + 2)
+        else:
+            u, share = rng.random(len(er)), rng.random(len(er))
+        keep = u < r.mixed_pixel_prob
+        er, fc, ec, ec2, share = er[keep], fc[keep], ec[keep], ec2[keep], share[keep]
         near = np.minimum(rng_m[er, ec], rng_m[er, ec2])
         far = np.maximum(rng_m[er, ec], rng_m[er, ec2])
-        rng_m[er, fc] = near + rng.uniform(0.05, 0.95, len(er)) * (far - near)
+        rng_m[er, fc] = near + (0.05 + 0.9 * share) * (far - near)
     sigma = (
         r.range_noise_m
         + r.range_noise_per_m * np.where(np.isfinite(rng_m), rng_m, 0)
@@ -95,9 +165,17 @@ def apply(
         + r.leaf_flutter_m * h.foliage
     )
     rng_m = rng_m + sigma * rng.standard_normal((rows, cols))
-    drop = r.dropout_prob + r.grazing_dropout_prob * (1 - cos) ** 4
-    frac = np.where(np.isfinite(rng_m), rng_m / sensor.max_range_m, 0)
-    drop = drop + r.far_dropout_prob * (1 - h.reflectivity) * frac**2
+    drop = np.full((rows, cols), r.dropout_prob)
+    if r.weak_echo_dropout:
+        # Lidar equation for a Lambertian surface: echo power ~ reflectivity cos(incidence) /
+        # r^2. Half the echoes are lost at the power of a 10 % target seen head-on at the
+        # sensor's maximum range, and the loss is steep around it. So a beam 1 deg below the
+        # horizon of a sensor 1 m up, meeting the floor 57 m away at 1 deg of grazing, returns
+        # nothing, while the floor at 11-19 m (3-5 deg) does: without this the far, grazing
+        # floor rings drew sharp arcs that pull point-to-point ICP to their own motion.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            q = (h.reflectivity * cos / 0.1) * (sensor.max_range_m / rng_m) ** 2
+        drop = drop + (1 - drop) / (1 + np.where(np.isfinite(q), q, np.inf) ** 3)
     rng_m[rng.random((rows, cols)) < drop] = np.inf
     rng_m[(rng_m < sensor.min_range_m) | (rng_m > sensor.max_range_m)] = np.inf
     fade = 1.0 / (1.0 + (np.where(np.isfinite(rng_m), rng_m, 0) / 80.0) ** 2)

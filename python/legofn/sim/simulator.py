@@ -115,6 +115,7 @@ def simulate(
     times = traj.times_s[0] + idx * period
     T_world = traj.matrix(times)
     T_ref_world = invert_poses(T_world[0])
+    world_seed = int(np.random.default_rng([seed, 3]).integers(0, 2**63))
     scans, ptimes, labels, boxes = [], [], [], []
     for n, (k, t0) in enumerate(zip(idx, times, strict=True)):
         r_k = np.random.default_rng([seed, 1, int(k)])
@@ -126,8 +127,9 @@ def simulate(
             Prims.concat([scene.boxes, box_a]),
             scene.swayed_crowns(t0, realism.wind_sway_m),
         ]
-        hits = raycast.cast(prims, scene.ground, rays, pos, rot, r_k, realism.porous_foliage)
-        rng_m, inten = realism_mod.apply(hits, rays, realism, r_k)
+        # The foliage and the floor are fixed in the world: one leaf and floor seed per scene.
+        hits = raycast.cast(prims, scene.ground, rays, pos, rot, world_seed, realism.porous_foliage)
+        rng_m, inten = realism_mod.apply(hits, rays, realism, r_k, world_seed)
         # Points in firing order (column by column), in the sensor frame at their firing time.
         ok = np.isfinite(rng_m).T
         xyz = (rays.dirs.transpose(1, 0, 2) * np.where(ok, rng_m.T, 0)[..., None])[ok]

@@ -47,7 +47,9 @@ struct Sweep {
 
 struct CastOptions {
   bool porous_foliage = true;
-  std::uint64_t seed = 0;  ///< leaf depths are a hash of (seed, ray, primitive): order-free
+  /// Leaf depths are a hash of (seed, primitive, leaf cell where the ray enters the crown):
+  /// the foliage is fixed in the crown's frame, like real leaves, whatever the ray or sweep.
+  std::uint64_t seed = 0;
 };
 
 /// Per ray, ray = row * cols + col.
