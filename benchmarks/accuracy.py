@@ -54,7 +54,7 @@ def simulate(work: Path, scene: str, sensor: str, seed: int, ideal: bool, frames
     if not (folder / "poses.txt").exists():
         t0 = time.perf_counter()
         seq = simulate(
-            scene, sensor=sensor, seed=seed, frames=frames, realism="off" if ideal else "default"
+            scene, sensor=sensor, seed=seed, frames=frames, realism="ideal" if ideal else "default"
         )
         write_kitti(seq, folder)
         print(f"simulated {name}: {len(seq.scans)} scans in {time.perf_counter() - t0:.0f} s")

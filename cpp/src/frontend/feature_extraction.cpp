@@ -46,7 +46,8 @@ class RowExtractor {
       pick_edges(row, out);
       pick_flats(row, out);
       for (int i = begin; i < end; ++i)
-        if (!edge_[static_cast<std::size_t>(i)]) out.less_flat.push_back(point(row, i));
+        if (!edge_[static_cast<std::size_t>(i)] && !veil_[static_cast<std::size_t>(i)])
+          out.less_flat.push_back(point(row, i));
     }
   }
 
@@ -62,6 +63,7 @@ class RowExtractor {
     curvature_.assign(row.size(), 0.0);
     picked_.assign(row.size(), 0);
     edge_.assign(row.size(), 0);
+    veil_.assign(row.size(), 0);
     for (int i = 0; i < n; ++i) {
       if (i < k || i >= n - k) {
         picked_[static_cast<std::size_t>(i)] = 1;
@@ -98,8 +100,10 @@ class RowExtractor {
       const auto& before = row[static_cast<std::size_t>(i - 1)];
       const double per_col = tan_incidence_ * column_rad_ * a.range_m;
       if (std::abs(before.range_m - a.range_m) > per_col * (a.col - before.col) &&
-          std::abs(b.range_m - a.range_m) > per_col * (b.col - a.col))
+          std::abs(b.range_m - a.range_m) > per_col * (b.col - a.col)) {
         picked_[static_cast<std::size_t>(i)] = 1;
+        veil_[static_cast<std::size_t>(i)] = 1;
+      }
     }
   }
 
@@ -152,7 +156,7 @@ class RowExtractor {
   const FeatureExtractionConfig& cfg_;
   const double tan_incidence_, column_rad_;
   std::vector<double> curvature_;
-  std::vector<char> picked_, edge_;
+  std::vector<char> picked_, edge_, veil_;
   std::vector<int> order_;
 };
 

@@ -8,30 +8,13 @@
 #include "legofn/core/types.hpp"
 #include "legofn/sim/height_field.hpp"
 #include "legofn/sim/raycast.hpp"
+#include "sim/foliage.hpp"
 
 namespace legofn::sim {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kPi = 3.14159265358979323846;
-// Leaf-sized cells of a crown (m): rays entering a crown through the same cell meet the same
-// leaf at the same depth. Real VLP-16 sweeps of an orchard taken 1 s apart from a standing
-// platform repeat their canopy ranges to ~1 cm (docs/simulator.md): the leaves stay put.
-constexpr double kLeafCellM = 0.06;
-
-/// Two uniform numbers in [0, 1) from a key (splitmix64): leaf depths do not depend on the
-/// order in which rays and primitives are visited.
-void hashUniform(std::uint64_t key, double* u1, double* u2) {
-  auto next = [&key]() {
-    key += 0x9E3779B97F4A7C15ull;
-    std::uint64_t z = key;
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return static_cast<double>((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
-  };
-  *u1 = next();
-  *u2 = next();
-}
 
 struct Hit {
   double t = kInf;
@@ -89,19 +72,13 @@ Hit intersect(const PrimitiveSet& s, Eigen::Index i, const Vec3& o, const Vec3& 
   const double t_in = (-b - std::sqrt(disc)) / a, t_out = (-b + std::sqrt(disc)) / a;
   const double density = s.density_per_m(i);
   if (opt.porous_foliage && density > 0) {
-    // Beer-Lambert foliage: exponential free path with mean 1/density inside the crown; a
-    // leaf's orientation is random, so |cos(incidence)| is uniform on [0, 1].
-    const Vec3 entry = (lo + std::max(t_in, 0.0) * ld) / kLeafCellM;
-    std::uint64_t cell = key;
-    for (int k = 0; k < 3; ++k)
-      cell = (cell ^ static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(entry[k])))) *
-             0x100000001B3ull;  // FNV-style mixing of the cell index
-    double u1 = 0.0, u2 = 0.0;
-    hashUniform(cell, &u1, &u2);
-    const double t = std::max(t_in, 0.0) - std::log1p(-u1) / density;
-    if (t_out <= 0 || t >= t_out) return h;
-    h.t = t;
-    h.normal = -d * std::max(u2, 1e-3) + (d.unitOrthogonal() * std::sqrt(1 - u2 * u2));
+    // Beer-Lambert foliage of fixed leaves (sim/foliage.hpp): a beam stops at the first leaf
+    // on its way through the crown, or passes; another beam, or a later sweep from elsewhere,
+    // meets the same leaves where it crosses them, as on a real tree.
+    const detail::LeafHit leaf = detail::firstLeaf(lo, ld, t_in, t_out, density, key);
+    if (!leaf.hit) return h;
+    h.t = leaf.t;
+    h.normal = to_world(leaf.normal);
     h.leaf = true;
     return h;
   }

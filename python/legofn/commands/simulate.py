@@ -50,7 +50,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument(
         "--ideal",
         action="store_true",
-        help="switch every realism effect off (rigid, noiseless world)",
+        help="a perfect sensor in the same orchard: exact ranges, no dropouts or mixed pixels, "
+        "no motion distortion",
     )
     p.add_argument(
         "--no-motion-distortion",
@@ -72,7 +73,7 @@ def main(args: argparse.Namespace) -> int:
         frames=args.frames,
         stride=args.stride,
         trajectory=args.trajectory,
-        realism="off" if args.ideal else "default",
+        realism="ideal" if args.ideal else "default",
         **overrides,
     )
     out = write_kitti(seq, args.out)

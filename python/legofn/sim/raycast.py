@@ -32,21 +32,34 @@ class SensorRays:
         el = p.vertical_angles_rad
         # The sweep starts behind the sensor (azimuth pi) and turns clockwise, as Velodynes do.
         az = np.pi - 2 * np.pi * (np.arange(p.columns) + 0.5) / p.columns
-        ce = np.cos(el)[:, None]
-        dirs = np.stack(
-            [
-                ce * np.cos(az)[None],
-                ce * np.sin(az)[None],
-                np.broadcast_to(np.sin(el)[:, None], (len(el), len(az))),
-            ],
-            -1,
-        )
         t = p.scan_period_s * np.arange(p.columns) / p.columns
-        return SensorRays(el, az, dirs, t, p.min_range_m, p.max_range_m, p.scan_period_s)
+        return SensorRays(
+            el, az, _directions(el, az), t, p.min_range_m, p.max_range_m, p.scan_period_s
+        )
+
+    def turned(self, phase_rad: float) -> SensorRays:
+        """The same sweep with every firing phase_rad further round: a real head's spin is not
+        locked to its firing clock, so each sweep fires at azimuths a fraction of a step off the
+        last one's (the real VLP-16 recording: 0.07 deg between frames 0 and 10)."""
+        az = self.azimuth_rad + phase_rad
+        return dataclasses.replace(self, azimuth_rad=az, dirs=_directions(self.elevation_rad, az))
 
     @property
     def shape(self) -> tuple[int, int]:
         return self.dirs.shape[:2]
+
+
+def _directions(el: np.ndarray, az: np.ndarray) -> np.ndarray:
+    """(rows, cols, 3) unit beam directions in the sensor frame."""
+    ce = np.cos(el)[:, None]
+    return np.stack(
+        [
+            ce * np.cos(az)[None],
+            ce * np.sin(az)[None],
+            np.broadcast_to(np.sin(el)[:, None], (len(el), len(az))),
+        ],
+        -1,
+    )
 
 
 @dataclasses.dataclass

@@ -60,20 +60,21 @@ def simulate_mtls_like(
     out = []
     for k, t in enumerate(sweep_times_s):
         rng = np.random.default_rng([seed, 1, k])
+        rays_k = realism_mod.sweep_rays(rays, r, rng)
         hits = raycast.cast(
             [scene.cylinders, scene.boxes, scene.swayed_crowns(t, r.wind_sway_m)],
             scene.ground,
-            rays,
+            rays_k,
             np.tile([xy[0], xy[1], z], (cols, 1)),
             np.tile(rot, (cols, 1, 1)),
             world_seed,
             r.porous_foliage,
         )
-        rng_m, inten = realism_mod.apply(hits, rays, r, rng, world_seed)
+        rng_m, inten = realism_mod.apply(hits, rays_k, r, rng, world_seed)
         ok = np.isfinite(rng_m)
         ring, col = np.nonzero(ok)
         # VeloView azimuth: clockwise from the sensor's +y axis, degrees.
-        az = (90.0 - np.rad2deg(rays.azimuth_rad[col])) % 360.0
+        az = (90.0 - np.rad2deg(rays_k.azimuth_rad[col])) % 360.0
         out.append(
             {
                 "ring": ring,

@@ -12,7 +12,10 @@ from legofn.sim.scene import GROUND
 
 @dataclasses.dataclass
 class Realism:
-    """Effects applied to the ideal ray casting. `Realism.off()` gives a rigid, noiseless world."""
+    """Effects applied to the ideal ray casting. `Realism.ideal_sensor()` keeps the world and
+    makes the sensor perfect (`--ideal`); `Realism.off()` gives a rigid, flat, noiseless world
+    (for tests of the caster: on its mirror-flat floor point-to-point ICP locks to the rings
+    that travel with the sensor, a world no field robot meets)."""
 
     porous_foliage: bool = True  # beams enter crowns, stop at random leaves or pass through
     wind_sway_m: float = 0.0  # crown displacement amplitude between scans (a windy day: 0.05)
@@ -28,6 +31,9 @@ class Realism:
     grass_cover: float = 0.06  # share of the floor under grass clumps
     floor_relief_m: float = 0.012  # std of the floor's cm-scale relief (0.1-1 m wavelengths)
     motion_distortion: bool = True  # points measured along the sweep from the moving sensor
+    firing_phase_jitter: bool = (
+        True  # each sweep fires up to half a step off the last one's azimuths
+    )
     ground_bumps_m: float = 0.08  # std of ground bumps (wavelength ~15 m)
     ground_roughness_m: float = 0.02  # std of short-wavelength ground roughness
     vibration_rad: float = 0.004  # std of roll/pitch shaking of the platform (true motion)
@@ -48,9 +54,27 @@ class Realism:
             grass_height_m=0.0,
             floor_relief_m=0.0,
             motion_distortion=False,
+            firing_phase_jitter=False,
             ground_bumps_m=0.0,
             ground_roughness_m=0.0,
             vibration_rad=0.0,
+            intensity_noise=0.0,
+        )
+
+    @staticmethod
+    def ideal_sensor() -> Realism:
+        """The same orchard (porous canopy, floor relief, grass, bumps, platform vibration)
+        seen by a perfect sensor: exact ranges, every echo returned, no mixed pixels, the whole
+        sweep taken at once."""
+        return Realism(
+            mixed_pixel_prob=0.0,
+            range_noise_m=0.0,
+            range_noise_per_m=0.0,
+            incidence_noise_m=0.0,
+            dropout_prob=0.0,
+            weak_echo_dropout=False,
+            motion_distortion=False,
+            firing_phase_jitter=False,
             intensity_noise=0.0,
         )
 
@@ -182,3 +206,12 @@ def apply(
     inten = h.reflectivity * (0.4 + 0.6 * cos) * fade
     inten *= 1 + r.intensity_noise * rng.standard_normal((rows, cols))
     return rng_m, np.clip(inten, 0, 1)
+
+
+def sweep_rays(rays: SensorRays, r: Realism, rng: np.random.Generator) -> SensorRays:
+    """The beams of one sweep: with firing_phase_jitter, turned by a uniform fraction of one
+    column step (drawn from the sweep's rng)."""
+    if not r.firing_phase_jitter:
+        return rays
+    step = 2 * np.pi / rays.shape[1]
+    return rays.turned(float(rng.uniform(-0.5, 0.5)) * step)

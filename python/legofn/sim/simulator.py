@@ -81,13 +81,15 @@ def simulate(
     realism: Realism | str = "default",
     **realism_overrides,
 ) -> Sequence:
-    """Simulates a sequence. `realism` is a Realism, "default" or "off"; keyword overrides set
+    """Simulates a sequence. `realism` is a Realism, "default", "ideal" (Realism.ideal_sensor)
+    or "off" (Realism.off); keyword overrides set
     single effects (e.g. motion_distortion=False). Scan k depends only on (seed, k), so cut-down
     runs (frames, stride) reproduce the same scans as the full run."""
     if isinstance(realism, str):
-        if realism not in ("default", "off"):
-            raise InputError(None, f"unknown realism '{realism}' (default, off)")
-        realism = Realism() if realism == "default" else Realism.off()
+        presets = {"default": Realism, "ideal": Realism.ideal_sensor, "off": Realism.off}
+        if realism not in presets:
+            raise InputError(None, f"unknown realism '{realism}' (default, ideal, off)")
+        realism = presets[realism]()
     try:
         realism = realism.replace(**realism_overrides)
     except TypeError as e:
@@ -119,6 +121,7 @@ def simulate(
     scans, ptimes, labels, boxes = [], [], [], []
     for n, (k, t0) in enumerate(zip(idx, times, strict=True)):
         r_k = np.random.default_rng([seed, 1, int(k)])
+        rays_k = realism_mod.sweep_rays(rays, realism, r_k)
         col_t = t0 + rays.column_time_s if realism.motion_distortion else np.full(rays.shape[1], t0)
         rot, pos = traj.pose(col_t)
         cyl_a, box_a, bx = scene.actor_prims(t0 + 0.5 * period)
@@ -128,11 +131,13 @@ def simulate(
             scene.swayed_crowns(t0, realism.wind_sway_m),
         ]
         # The foliage and the floor are fixed in the world: one leaf and floor seed per scene.
-        hits = raycast.cast(prims, scene.ground, rays, pos, rot, world_seed, realism.porous_foliage)
-        rng_m, inten = realism_mod.apply(hits, rays, realism, r_k, world_seed)
+        hits = raycast.cast(
+            prims, scene.ground, rays_k, pos, rot, world_seed, realism.porous_foliage
+        )
+        rng_m, inten = realism_mod.apply(hits, rays_k, realism, r_k, world_seed)
         # Points in firing order (column by column), in the sensor frame at their firing time.
         ok = np.isfinite(rng_m).T
-        xyz = (rays.dirs.transpose(1, 0, 2) * np.where(ok, rng_m.T, 0)[..., None])[ok]
+        xyz = (rays_k.dirs.transpose(1, 0, 2) * np.where(ok, rng_m.T, 0)[..., None])[ok]
         scans.append(np.column_stack([xyz, inten.T[ok]]).astype(np.float32))
         ptimes.append(np.broadcast_to(rays.column_time_s[:, None], ok.shape)[ok].astype(np.float32))
         labels.append(hits.label.T[ok].astype(np.uint32))

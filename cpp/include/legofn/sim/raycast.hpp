@@ -16,7 +16,8 @@ enum class Shape : int { kCylinder = 0, kBox = 1, kEllipsoid = 2 };
 /// - cylinder: center = centre of the base, size = (radius, radius, height), vertical axis;
 /// - box: center, size = half extents along its own axes, rotated by yaw about z;
 /// - ellipsoid: center, size = semi-axes, rotated by yaw; density_per_m > 0 makes it porous
-///   (a crown: a beam stops at a leaf at an exponentially distributed depth, or passes).
+///   (a crown of fixed leaves: a beam stops at the first leaf it meets, after an exponential
+///   free path of mean 1 / density, or passes).
 struct PrimitiveSet {
   Shape shape = Shape::kCylinder;
   RowMat3 center;
@@ -47,8 +48,8 @@ struct Sweep {
 
 struct CastOptions {
   bool porous_foliage = true;
-  /// Leaf depths are a hash of (seed, primitive, leaf cell where the ray enters the crown):
-  /// the foliage is fixed in the crown's frame, like real leaves, whatever the ray or sweep.
+  /// Which cells of a crown hold a leaf, and where, is a hash of (seed, primitive, cell): the
+  /// leaves are fixed in the crown's frame, like real ones, whatever the ray or sweep.
   std::uint64_t seed = 0;
 };
 
