@@ -34,6 +34,10 @@ target_link_libraries(legofn_sim PUBLIC legofn_core)
 target_include_directories(legofn_sim PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_options(legofn_sim PRIVATE -Wall -Wextra -Wpedantic -Werror
                                           $<$<CONFIG:Release>:-O3>)
+# The floor repeats the numpy model's arithmetic (realism.py) so that its grass hashes see the
+# same points bit for bit: no fused multiply-adds, which round differently.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/sim/floor.cpp
+                            PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 install(TARGETS legofn_core EXPORT legofnTargets COMPONENT core
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
