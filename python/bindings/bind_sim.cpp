@@ -3,11 +3,72 @@
 
 #include "bindings.hpp"
 #include "legofn/core/error.hpp"
+#include "legofn/sim/floor.hpp"
 #include "legofn/sim/raycast.hpp"
 
 namespace legofn::bindings {
+namespace {
+
+// The floor model's arguments, in the order of every binding that takes it.
+sim::Floor makeFloor(const Eigen::VectorXd& wavelength_m, const Eigen::VectorXd& angle_rad,
+                     const Eigen::VectorXd& phase_rad, double relief_m, double grass_height_m,
+                     double grass_cover, std::uint64_t seed) {
+  return sim::Floor(
+      {wavelength_m, angle_rad, phase_rad, relief_m, grass_height_m, grass_cover, seed});
+}
+
+void bind_floor(py::module_& m) {
+  m.def(
+      "sim_cell_uniform",
+      [](const sim::RowMatX& points, double cell_m, std::uint64_t seed) {
+        if (points.cols() < 1 || points.cols() > 3)
+          throw InvalidInput("sim_cell_uniform: points need 1 to 3 coordinates");
+        Eigen::VectorXd u(points.rows());
+        for (Eigen::Index i = 0; i < points.rows(); ++i)
+          u(i) =
+              sim::cellUniform(points.row(i).data(), static_cast<int>(points.cols()), cell_m, seed);
+        return u;
+      },
+      py::arg("points"), py::arg("cell_m"), py::arg("seed"),
+      "Uniform number in [0, 1) per world cell of cell_m of each point (n, 1-3); seed < 2^63.");
+  m.def(
+      "sim_floor_height",
+      [](const Eigen::VectorXd& x, const Eigen::VectorXd& y, const Eigen::VectorXd& wavelength_m,
+         const Eigen::VectorXd& angle_rad, const Eigen::VectorXd& phase_rad, double relief_m,
+         double grass_height_m, double grass_cover, std::uint64_t seed) {
+        if (x.size() != y.size()) throw InvalidInput("sim_floor_height: x and y differ in length");
+        const sim::Floor f = makeFloor(wavelength_m, angle_rad, phase_rad, relief_m, grass_height_m,
+                                       grass_cover, seed);
+        Eigen::VectorXd h(x.size());
+        for (Eigen::Index i = 0; i < x.size(); ++i) h(i) = f.height(x(i), y(i));
+        return h;
+      },
+      py::arg("x"), py::arg("y"), py::arg("wavelength_m"), py::arg("angle_rad"),
+      py::arg("phase_rad"), py::arg("relief_m"), py::arg("grass_height_m"), py::arg("grass_cover"),
+      py::arg("seed"),
+      "Height of the floor (relief plus grass) above the smooth ground at world (x, y).");
+  m.def(
+      "sim_floor_echo",
+      [](const sim::RowMat3& points, const sim::RowMat3& dirs, const Eigen::VectorXd& cos_incidence,
+         const Eigen::VectorXd& range_m, const Eigen::VectorXd& wavelength_m,
+         const Eigen::VectorXd& angle_rad, const Eigen::VectorXd& phase_rad, double relief_m,
+         double grass_height_m, double grass_cover, std::uint64_t seed) {
+        const sim::Floor f = makeFloor(wavelength_m, angle_rad, phase_rad, relief_m, grass_height_m,
+                                       grass_cover, seed);
+        py::gil_scoped_release release;
+        return sim::floorEcho(f, points, dirs, cos_incidence, range_m);
+      },
+      py::arg("points"), py::arg("dirs"), py::arg("cos_incidence"), py::arg("range_m"),
+      py::arg("wavelength_m"), py::arg("angle_rad"), py::arg("phase_rad"), py::arg("relief_m"),
+      py::arg("grass_height_m"), py::arg("grass_cover"), py::arg("seed"),
+      "Ranges of floor beams (one row each: point on the smooth ground, unit direction, cosine"
+      " of incidence, range) stopped by the floor's relief and grass.");
+}
+
+}  // namespace
 
 void bind_sim(py::module_& m) {
+  bind_floor(m);
   using sim::RowMat3;
   using sim::RowMat9;
   m.def(

@@ -1,4 +1,5 @@
-"""Oracle for the simulator's C++ ray caster: the same sweep cast by plain numpy.
+"""Oracles for the simulator's C++ ray caster and floor: the same sweep cast by plain numpy,
+and the floor's relief, grass and echoes (the numpy model that realism.py had, moved here).
 
 Culling: each primitive's horizontal circle and z extent give an azimuth span and an elevation
 span as seen from the sensor; only the rays of the range-image window inside both spans are
@@ -249,3 +250,56 @@ def cast_numpy(prims, ground, sensor, origins, rotations, rng, porous=True) -> H
         cos_inc.reshape(rows, cols),
         foliage.reshape(rows, cols),
     )
+
+
+def cell_uniform_numpy(p: np.ndarray, cell_m: float, seed: int) -> np.ndarray:
+    """A uniform number in [0, 1) per world cell of cell_m: splitmix64 of the cell index of
+    the points p (n, 2 or 3)."""
+    idx = np.floor(np.asarray(p) / cell_m).astype(np.int64).view(np.uint64)
+    z = np.full(len(idx), np.uint64(seed % 2**63))
+    with np.errstate(over="ignore"):
+        for k, m in enumerate((0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9)):
+            if k < idx.shape[1]:
+                z ^= idx[:, k] * np.uint64(m)
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        z ^= z >> np.uint64(31)
+    return (z >> np.uint64(11)).astype(np.float64) * 2.0**-53
+
+
+def floor_height_numpy(r, x: np.ndarray, y: np.ndarray, seed: int) -> np.ndarray:
+    """Height of the floor above the smooth ground at world (x, y): relief plus grass."""
+    out = np.zeros(np.shape(x))
+    if r.floor_relief_m > 0:
+        k = 16
+        w = np.random.default_rng([seed, 11])
+        wl, ang, ph = w.uniform(0.1, 1.0, k), w.uniform(0, np.pi, k), w.uniform(0, 2 * np.pi, k)
+        for lam, a, p in zip(wl, ang, ph, strict=True):
+            out += np.sin(2 * np.pi * (np.cos(a) * x + np.sin(a) * y) / lam + p)
+        out *= r.floor_relief_m * np.sqrt(2.0 / k)
+    if r.grass_height_m > 0 and r.grass_cover > 0:
+        xy = np.column_stack([x, y])
+        clump = cell_uniform_numpy(xy, 0.1, seed) < r.grass_cover
+        top = r.grass_height_m * (0.3 + cell_uniform_numpy(xy, 0.03, seed + 1))  # blades
+        out += np.where(clump, top, 0.0)
+    return out
+
+
+def floor_echo_numpy(h: Hits, r, rng_m: np.ndarray, cos: np.ndarray, seed: int) -> np.ndarray:
+    """Ranges of floor beams stopped by the relief and the grass clumps before the smooth
+    ground: the first of 24 samples along the beam's last stretch (from the sensor) where the
+    floor stands as high as the beam, else the soil's relief under the beam."""
+    out = rng_m.copy()
+    g = (h.label == GROUND) & np.isfinite(rng_m)
+    p, d, c = h.point_world[g], h.dir_world[g], cos[g]
+    top = max(r.grass_height_m * 1.3, 3 * r.floor_relief_m)
+    path = np.minimum(top / c, 3.0)
+    s = path[:, None] * np.linspace(1.0, 0.0, 24)[None]  # back from the soil
+    q = p[:, None, :2] - s[..., None] * d[:, None, :2]
+    floor = floor_height_numpy(r, q[..., 0].ravel(), q[..., 1].ravel(), seed).reshape(s.shape)
+    blocked = floor >= s * c[:, None]  # the beam's height above the smooth ground there
+    first = np.argmax(blocked, axis=1)
+    hit = blocked[np.arange(len(first)), first]
+    soil = floor[:, -1] / c  # no clump on the way: the relief under the beam
+    out[g] -= np.where(hit, s[np.arange(len(first)), first], np.clip(soil, -1.0, 1.0))
+    return out

@@ -1,4 +1,6 @@
-"""Sensor and world effects that make scan matching hard; each can be switched off."""
+"""Sensor and world effects that make scan matching hard; each can be switched off. The
+floor's relief and grass are the C++ model (cpp/src/sim/floor.cpp); tests/unit/sim_oracle.py
+keeps the numpy one as the oracle that the tests check it against."""
 
 from __future__ import annotations
 
@@ -6,6 +8,7 @@ import dataclasses
 
 import numpy as np
 
+from legofn._core import sim_cell_uniform, sim_floor_echo, sim_floor_height
 from legofn.sim.raycast import Hits, SensorRays
 from legofn.sim.scene import GROUND
 
@@ -65,16 +68,22 @@ class Realism:
 def _cell_uniform(p: np.ndarray, cell_m: float, seed: int) -> np.ndarray:
     """A uniform number in [0, 1) per world cell of cell_m: splitmix64 of the cell index of
     the points p (n, 2 or 3)."""
-    idx = np.floor(np.asarray(p) / cell_m).astype(np.int64).view(np.uint64)
-    z = np.full(len(idx), np.uint64(seed % 2**63))
-    with np.errstate(over="ignore"):
-        for k, m in enumerate((0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9)):
-            if k < idx.shape[1]:
-                z ^= idx[:, k] * np.uint64(m)
-        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-        z ^= z >> np.uint64(31)
-    return (z >> np.uint64(11)).astype(np.float64) * 2.0**-53
+    return sim_cell_uniform(np.asarray(p, dtype=float), cell_m, seed % 2**63)
+
+
+_RELIEF_WAVES = 16  # plane waves that sum to the floor's relief
+
+
+def _floor_model(r: Realism, seed: int) -> tuple:
+    """The C++ floor model's arguments (legofn::sim::FloorModel): the relief's waves are drawn
+    here, from the world seed (wavelengths 0.1-1 m, random directions and phases)."""
+    if r.floor_relief_m > 0:
+        w = np.random.default_rng([seed, 11])
+        k = _RELIEF_WAVES
+        wl, ang, ph = w.uniform(0.1, 1.0, k), w.uniform(0, np.pi, k), w.uniform(0, 2 * np.pi, k)
+    else:
+        wl = ang = ph = np.zeros(0)
+    return wl, ang, ph, r.floor_relief_m, r.grass_height_m, r.grass_cover, seed % 2**63
 
 
 def floor_height(r: Realism, x: np.ndarray, y: np.ndarray, seed: int) -> np.ndarray:
@@ -82,24 +91,9 @@ def floor_height(r: Realism, x: np.ndarray, y: np.ndarray, seed: int) -> np.ndar
     relief at 0.1-1 m wavelengths plus, on the clumps that grass covers, the height where the
     beam meets the blades. Fixed in the world, like the floor of a real orchard: from a
     standing platform, real VLP-16 floor returns repeat to 7-8 mm (the sensor's noise)."""
-    out = np.zeros(np.shape(x))
-    if r.floor_relief_m > 0:
-        k = 16
-        w = np.random.default_rng([seed, 11])
-        wl, ang, ph = w.uniform(0.1, 1.0, k), w.uniform(0, np.pi, k), w.uniform(0, 2 * np.pi, k)
-        for lam, a, p in zip(wl, ang, ph, strict=True):
-            out += np.sin(2 * np.pi * (np.cos(a) * x + np.sin(a) * y) / lam + p)
-        out *= r.floor_relief_m * np.sqrt(2.0 / k)
-    if r.grass_height_m > 0 and r.grass_cover > 0:
-        xy = np.column_stack([x, y])
-        clump = _cell_uniform(xy, 0.1, seed) < r.grass_cover
-        top = r.grass_height_m * (0.3 + _cell_uniform(xy, 0.03, seed + 1))  # blades
-        out += np.where(clump, top, 0.0)
-    return out
-
-
-_FLOOR_SAMPLES = 24  # samples along the last stretch of a floor beam, through the grass layer
-_FLOOR_PATH_MAX_M = 3.0
+    x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+    h = sim_floor_height(x.ravel(), y.ravel(), *_floor_model(r, seed))
+    return h.reshape(x.shape)
 
 
 def _floor_echo(h: Hits, r: Realism, rng_m: np.ndarray, cos: np.ndarray, seed: int) -> np.ndarray:
@@ -108,20 +102,13 @@ def _floor_echo(h: Hits, r: Realism, rng_m: np.ndarray, cos: np.ndarray, seed: i
     above the ground, is sampled: the echo comes from the first sample (seen from the sensor)
     where the floor stands as high as the beam. Near grazing incidence that stretch is metres
     long and crosses many clumps, so far floor rings scatter along the beam, as real ones on
-    grass do; at steep incidence the echo is the clump or soil straight under the beam."""
+    grass do; at steep incidence the echo is the clump or soil straight under the beam.
+    (legofn::sim::floorEcho, cpp/src/sim/floor.cpp.)"""
     out = rng_m.copy()
     g = (h.label == GROUND) & np.isfinite(rng_m)
-    p, d, c = h.point_world[g], h.dir_world[g], cos[g]
-    top = max(r.grass_height_m * 1.3, 3 * r.floor_relief_m)
-    path = np.minimum(top / c, _FLOOR_PATH_MAX_M)
-    s = path[:, None] * np.linspace(1.0, 0.0, _FLOOR_SAMPLES)[None]  # back from the soil
-    q = p[:, None, :2] - s[..., None] * d[:, None, :2]
-    floor = floor_height(r, q[..., 0].ravel(), q[..., 1].ravel(), seed).reshape(s.shape)
-    blocked = floor >= s * c[:, None]  # the beam's height above the smooth ground there
-    first = np.argmax(blocked, axis=1)
-    hit = blocked[np.arange(len(first)), first]
-    soil = floor[:, -1] / c  # no clump on the way: the relief under the beam
-    out[g] -= np.where(hit, s[np.arange(len(first)), first], np.clip(soil, -1.0, 1.0))
+    out[g] = sim_floor_echo(
+        h.point_world[g], h.dir_world[g], cos[g], rng_m[g], *_floor_model(r, seed)
+    )
     return out
 
 
