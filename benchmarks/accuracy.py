@@ -17,7 +17,8 @@ length error per 100 m; the goals (one PASS/FAIL line each, per sequence):
     .venv/bin/python benchmarks/accuracy.py --markdown docs/results.md
 
 KISS-ICP and KISS-SLAM come from PyPI (kiss-icp, kiss-slam) and are installed into the venv
-when missing; a peer that cannot run is a row with its reason, never a silent pass.
+when missing; a peer that cannot run is a row with its reason, never a silent pass. KISS-SLAM's
+Open3D needs libusb (Debian: `apt-get install libusb-1.0-0`).
 """
 
 from __future__ import annotations

@@ -168,7 +168,6 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(M, edge_linearity)
       .LEGOFN_FIELD(M, huber_delta_m)
       .LEGOFN_FIELD(M, edge_weight)
-      .LEGOFN_FIELD(M, plane_sigma_m)
       .LEGOFN_FIELD(M, degeneracy_eigenvalue)
       .LEGOFN_FIELD(M, prior_eigenvalue)
       .LEGOFN_FIELD(M, turn_rate_decay_s)

@@ -81,7 +81,6 @@ struct Correspondence {
   Vec3 point_m;  // edge: the neighbours' mean
   Vec3 normal;   // surf only
   double d = 0.0;
-  double thickness_sq = 0.0;  // surf only: smallest eigenvalue of the neighbours' covariance
 };
 
 /// LOAM's line test on the k neighbours of the edge point at p_world.
@@ -108,7 +107,6 @@ bool match_surf(const Vec3& p_world, const SubMap& map, const MappingConfig& con
   es.computeDirect(n.covariance);
   c.normal = es.eigenvectors().col(0);
   c.d = -c.normal.dot(n.mean);
-  c.thickness_sq = std::max(es.eigenvalues()(0), 0.0);
   for (size_t i = 0; i < n.count; ++i)
     if (std::abs(c.normal.dot(n.points[i]) + c.d) > config.max_plane_residual_m) return false;
   return true;
@@ -168,14 +166,11 @@ NormalEquations linearise(const Correspondences& c, const Pose& T, const Mapping
     eq.add(edge_scale * e.P * point_jacobian(pw, T.translation()),
            edge_scale * e.P * (pw - e.point_m), config.huber_delta_m);
   }
-  const double sigma_sq = config.plane_sigma_m * config.plane_sigma_m;
   for (const Correspondence& s : c.surf) {
     const Vec3 pw = T * s.p_lidar;
-    const double w = sigma_sq > 0.0 ? std::sqrt(sigma_sq / (sigma_sq + s.thickness_sq)) : 1.0;
     Eigen::Matrix<double, 1, 1> r;
-    r(0) = w * (s.normal.dot(pw) + s.d);
-    eq.add(w * s.normal.transpose() * point_jacobian(pw, T.translation()), r,
-           config.huber_delta_m);
+    r(0) = s.normal.dot(pw) + s.d;
+    eq.add(s.normal.transpose() * point_jacobian(pw, T.translation()), r, config.huber_delta_m);
   }
   eq.num_edge = static_cast<int>(c.edge.size());
   eq.num_surf = static_cast<int>(c.surf.size());

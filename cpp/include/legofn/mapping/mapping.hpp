@@ -34,10 +34,6 @@ struct MappingConfig {
   /// by at most 0.0004 (seed 0 at weight 1, both realisms). 0.01 keeps the edges as a weak
   /// constraint for scenes with few surfaces.
   double edge_weight = 0.01;
-  /// Plane matches weighed by how thin their neighbourhood is: w = s^2 / (s^2 + l_min), l_min
-  /// the smallest eigenvalue of the neighbours' covariance (the plane's thickness squared).
-  /// 0 = every plane match weighs 1.
-  double plane_sigma_m = 0.0;
   /// Directions of J^T J (unit-weight residuals) with an eigenvalue below this are frozen
   /// (LOAM's test), on unit-free equations: rotations times the matches' RMS distance from the
   /// sensor, so an eigenvalue counts matches for rotations as for translations (LOAM mixed m
