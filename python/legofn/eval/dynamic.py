@@ -90,6 +90,11 @@ def ghost_points(points: np.ndarray, boxes_per_scan, scans) -> int:
     """Map points (world = first scan frame) inside a moving object's box at one of the given
     scans, the box grown by BOX_MARGIN_M and its lowest GROUND_CLEARANCE_M left out (ground):
     the trails the movers left in the map. boxes_per_scan: the simulator's boxes.json "scans"."""
+    return int(ghost_mask(points, boxes_per_scan, scans).sum())
+
+
+def ghost_mask(points: np.ndarray, boxes_per_scan, scans) -> np.ndarray:
+    """Which of the points ghost_points counts (a bool per point), for drawing them."""
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     inside = np.zeros(len(points), dtype=bool)
     for i in scans:
@@ -102,7 +107,7 @@ def ghost_points(points: np.ndarray, boxes_per_scan, scans) -> int:
             inside |= np.all(np.abs(q) <= half + BOX_MARGIN_M, axis=1) & (
                 q[:, 2] > -half[2] + GROUND_CLEARANCE_M
             )
-    return int(inside.sum())
+    return inside
 
 
 def labelled_cloud(trajectory, labels_per_scan, scans, scan_indices):
