@@ -57,7 +57,7 @@ def _length_ratio(scenario: str, seed: int, frames: int) -> tuple[float, float]:
 
 
 @functools.cache
-def _straight(seed: int) -> tuple[float, float]:
+def _straight_ratio(seed: int) -> tuple[float, float]:
     return _length_ratio("straight_path_length_test", seed, 300)
 
 
@@ -66,24 +66,26 @@ def test_straight_drive_between_rows_stays_within_half_a_percent(seed):
     """300 sweeps, 29 m. Measured (seeds 0-2): 0.9979, 0.9958, 0.9976. On the simulator before
     its leaves stayed put: 0.9992, 0.9992, 1.0004; with edges weighted as planes (edge_weight 1)
     0.9963, 0.9917, 0.9956."""
-    ratio, true_m = _straight(seed)
+    ratio, true_m = _straight_ratio(seed)
     assert true_m > 25.0
     assert abs(ratio - 1.0) < GUARD, f"seed {seed}: estimated / true length {ratio:.5f}"
 
 
 @pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,
     reason="0.2-0.4 % short between rows of porous crowns (0.9979 / 0.9958 / 0.9976, seeds "
     "0-2); solid crowns keep the length: the canopy's matches pull it short, a cause not removed",
 )
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_straight_drive_between_rows_keeps_its_length(seed):
-    ratio, _ = _straight(seed)
+    ratio, _ = _straight_ratio(seed)
     assert abs(ratio - 1.0) < TOLERANCE, f"seed {seed}: estimated / true length {ratio:.5f}"
 
 
 @pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,
     reason="the demo loop (15 m rows, headland turns) still comes out 0.2-0.6 % short "
     "(0.9942 / 0.9977 / 0.9945, seeds 0-2; 0.9965 / 0.9935 / 0.9967 noise-free), in the aisles "
     "as well as in the turns, while 60 m rows keep it: a cause not yet found",
