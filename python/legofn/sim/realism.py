@@ -34,52 +34,23 @@ class Realism:
     grass_cover: float = 0.06  # share of the floor under grass clumps
     floor_relief_m: float = 0.012  # std of the floor's cm-scale relief (0.1-1 m wavelengths)
     motion_distortion: bool = True  # points measured along the sweep from the moving sensor
-    firing_phase_jitter: bool = (
-        True  # each sweep fires up to half a step off the last one's azimuths
-    )
+    firing_phase_jitter: bool = True  # each sweep fires up to half a step off the last's
     ground_bumps_m: float = 0.08  # std of ground bumps (wavelength ~15 m)
     ground_roughness_m: float = 0.02  # std of short-wavelength ground roughness
     vibration_rad: float = 0.004  # std of roll/pitch shaking of the platform (true motion)
     intensity_noise: float = 0.05  # relative std of intensity
 
     @staticmethod
-    def off() -> Realism:
-        return Realism(
-            porous_foliage=False,
-            wind_sway_m=0.0,
-            leaf_flutter_m=0.0,
-            mixed_pixel_prob=0.0,
-            range_noise_m=0.0,
-            range_noise_per_m=0.0,
-            incidence_noise_m=0.0,
-            dropout_prob=0.0,
-            weak_echo_dropout=False,
-            grass_height_m=0.0,
-            floor_relief_m=0.0,
-            motion_distortion=False,
-            firing_phase_jitter=False,
-            ground_bumps_m=0.0,
-            ground_roughness_m=0.0,
-            vibration_rad=0.0,
-            intensity_noise=0.0,
-        )
-
-    @staticmethod
     def ideal_sensor() -> Realism:
         """The same orchard (porous canopy, floor relief, grass, bumps, platform vibration)
         seen by a perfect sensor: exact ranges, every echo returned, no mixed pixels, the whole
         sweep taken at once."""
-        return Realism(
-            mixed_pixel_prob=0.0,
-            range_noise_m=0.0,
-            range_noise_per_m=0.0,
-            incidence_noise_m=0.0,
-            dropout_prob=0.0,
-            weak_echo_dropout=False,
-            motion_distortion=False,
-            firing_phase_jitter=False,
-            intensity_noise=0.0,
-        )
+        return Realism(**_PERFECT_SENSOR)
+
+    @staticmethod
+    def off() -> Realism:
+        """A perfect sensor in a rigid world of solid crowns over a smooth, bare floor."""
+        return Realism(**_PERFECT_SENSOR, **_RIGID_WORLD)
 
     def replace(self, **overrides) -> Realism:
         names = {f.name for f in dataclasses.fields(self)}
@@ -87,6 +58,29 @@ class Realism:
         if unknown:
             raise TypeError(f"unknown realism parameter(s) {unknown}; known: {sorted(names)}")
         return dataclasses.replace(self, **overrides)
+
+
+_PERFECT_SENSOR = dict(
+    mixed_pixel_prob=0.0,
+    range_noise_m=0.0,
+    range_noise_per_m=0.0,
+    incidence_noise_m=0.0,
+    dropout_prob=0.0,
+    weak_echo_dropout=False,
+    motion_distortion=False,
+    firing_phase_jitter=False,
+    intensity_noise=0.0,
+)
+_RIGID_WORLD = dict(
+    porous_foliage=False,
+    wind_sway_m=0.0,
+    leaf_flutter_m=0.0,
+    grass_height_m=0.0,
+    floor_relief_m=0.0,
+    ground_bumps_m=0.0,
+    ground_roughness_m=0.0,
+    vibration_rad=0.0,
+)
 
 
 def _cell_uniform(p: np.ndarray, cell_m: float, seed: int) -> np.ndarray:
