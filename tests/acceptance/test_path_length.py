@@ -86,9 +86,9 @@ def test_straight_drive_between_rows_keeps_its_length(seed):
 @pytest.mark.xfail(
     strict=True,
     raises=AssertionError,
-    reason="the demo loop (15 m rows, headland turns) still comes out 0.2-0.6 % short "
-    "(0.9942 / 0.9977 / 0.9945, seeds 0-2; 0.9965 / 0.9935 / 0.9967 noise-free), in the aisles "
-    "as well as in the turns, while 60 m rows keep it: a cause not yet found",
+    reason="the demo loop (15 m rows, headland turns) comes out 0.6 % short (0.9942, seed 0; "
+    "on the simulator before its leaves stayed put 0.9942 / 0.9977 / 0.9945, seeds 0-2), in the "
+    "aisles as well as in the turns: the straight drive's cause and more",
 )
 @pytest.mark.parametrize("seed", [0])
 def test_loop_between_rows_keeps_its_length(seed):
