@@ -6,7 +6,8 @@ a bounded queue (when the pipeline falls behind the oldest one is dropped and co
 and latency stay bounded) and a pipeline thread drives the same RunLoop as `legofn run`, so the
 run folder is the one `legofn run` writes, plus a latency_ms column in timing.csv (receipt to
 odometry published). Odometry goes out on the pipeline thread; the path, the voxelised map and
-the loops are built and published on a third thread from copies taken between scans.
+the loops are built and published on a third thread from copies taken between scans. The
+checks a received cloud passes before it reaches the pipeline are in cloud_checks.py.
 """
 
 from __future__ import annotations
@@ -16,15 +17,13 @@ import dataclasses
 import queue
 import threading
 import time
-import types
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 
-from legofn.datasets.fields import frame_from_fields
-from legofn.datasets.rosbag import decode_pointcloud2
 from legofn.errors import InputError, LegofnError
+from legofn.ros.cloud_checks import BadMessage, cloud_to_frame
 from legofn.runner import RunLoop, RunOptions
 
 AUTO_SENSOR_SCANS = 3  # `--sensor auto` looks at the first scans before the pipeline starts
@@ -55,19 +54,6 @@ class Outputs(Protocol):
     def map(self, points: np.ndarray) -> None: ...  # (N, 3) float32, map_voxel_m apart
     def loops(self, segments: np.ndarray) -> None: ...  # (K, 2, 3) query, match positions
     def wanted(self, name: str) -> bool: ...  # does anyone listen to "path", "map" or "loops"
-
-
-def _with_array_data(cloud) -> object:
-    """The cloud with `data` as a uint8 array (rospy gives bytes, rclpy an array.array)."""
-    data = cloud.data
-    if isinstance(data, np.ndarray):
-        return cloud
-    view = types.SimpleNamespace(**{k: getattr(cloud, k) for k in _CLOUD_ATTRS})
-    view.data = np.frombuffer(data, dtype=np.uint8)
-    return view
-
-
-_CLOUD_ATTRS = ("fields", "is_bigendian", "point_step", "row_step", "width", "height")
 
 
 class _Save:
@@ -298,25 +284,10 @@ class LiveRun:
 
     def _to_frame(self, scan: Scan, index: int, source: str):
         """The scan as a Frame, or None (logged, counted) when it is unusable."""
-        cloud = scan.cloud
-        if scan.stamp_s <= self._last_stamp_s:
-            return self._skip(
-                "stamp not increasing",
-                source,
-                f"stamp {scan.stamp_s:.6f} s is not after the previous scan's "
-                f"{self._last_stamp_s:.6f} s",
-            )
-        if int(cloud.width) * int(cloud.height) == 0 or len(cloud.data) == 0:
-            return self._skip("empty cloud", source, "no points")
         try:
-            fields = decode_pointcloud2(_with_array_data(cloud), source)
-            frame = frame_from_fields(fields, index, scan.stamp_s, source)
-        except InputError as e:
-            kind = "no x/y/z field" if "field (fields:" in str(e) else "unreadable cloud"
-            return self._skip(kind, source, e.problem)
-        if len(frame.points) == 0:
-            return self._skip("NaN cloud", source, f"all {frame.num_invalid} points NaN or inf")
-        return frame
+            return cloud_to_frame(scan.cloud, scan.stamp_s, self._last_stamp_s, index, source)
+        except BadMessage as e:
+            return self._skip(e.kind, source, e.detail)
 
     def _skip(self, kind: str, source: str, detail: str) -> None:
         self.bad[kind] += 1
