@@ -12,6 +12,7 @@
 #include "legofn/core/error.hpp"
 #include "legofn/sim/floor.hpp"
 #include "sim/fast_sin.hpp"
+#include "sim/hash.hpp"
 
 namespace legofn::sim {
 namespace {
@@ -36,14 +37,6 @@ std::uint64_t cellIndex(double v) {
 constexpr std::uint64_t kAxis[3] = {0x9E3779B97F4A7C15ull, 0xC2B2AE3D27D4EB4Full,
                                     0x165667B19E3779F9ull};
 
-/// The last steps of splitmix64, to a uniform number in [0, 1).
-double mixToUniform(std::uint64_t z) {
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  z ^= z >> 31;
-  return static_cast<double>(z >> 11) * 0x1.0p-53;
-}
-
 void check(bool ok, const std::string& what) {
   if (!ok) throw InvalidInput("sim::floor: " + what);
 }
@@ -53,7 +46,7 @@ void check(bool ok, const std::string& what) {
 double cellUniform(const double* p, int dims, double cell_m, std::uint64_t seed) {
   std::uint64_t z = seed;
   for (int k = 0; k < dims && k < 3; ++k) z ^= cellIndex(p[k] / cell_m) * kAxis[k];
-  return mixToUniform(z);
+  return detail::mixToUniform(z);
 }
 
 Floor::Floor(FloorModel model) : m_(std::move(model)) {

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "sim/hash.hpp"
+
 namespace legofn::sim::detail {
 namespace {
 
@@ -13,12 +15,9 @@ namespace {
 // (Beer-Lambert), and rays from anywhere that cross a cell agree on its leaf.
 constexpr double kCellM = 0.03;
 
-/// splitmix64: the k-th uniform number in [0, 1) of a cell.
+/// The k-th uniform number in [0, 1) of a cell: splitmix64's k-th step from the cell's key.
 double cellUniform(std::uint64_t key, int k) {
-  std::uint64_t z = key + static_cast<std::uint64_t>(k + 1) * 0x9E3779B97F4A7C15ull;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return static_cast<double>((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
+  return mixToUniform(key + static_cast<std::uint64_t>(k + 1) * 0x9E3779B97F4A7C15ull);
 }
 
 std::uint64_t cellKey(std::uint64_t key, const Eigen::Vector3i& cell) {
