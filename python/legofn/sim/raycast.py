@@ -88,8 +88,8 @@ def cast(
 ) -> Hits:
     """Casts every beam of one sweep; origins (cols, 3) and rotations (cols, 3, 3) are the
     sensor pose at each column's firing time (equal for all columns without motion distortion).
-    Leaf depths are a hash of (leaf_seed, primitive, where the ray enters the crown): keep the
-    seed for a scene, and its foliage stays put from sweep to sweep."""
+    The crowns' leaves are a hash of (leaf_seed, primitive, leaf cell): keep the seed for a
+    scene, and its foliage stays put from sweep to sweep."""
     rows, cols = sensor.shape
     rng_m, set_, idx, cos_inc, foliage = _core_cast(
         [(p.kind, p.center, p.size, p.yaw_rad, p.density_per_m) for p in prims],

@@ -56,21 +56,20 @@ def simulate_mtls_like(
     rot = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
     rays = raycast.SensorRays.from_preset(load_preset("vlp16"))
     cols = rays.shape[1]
-    world_seed = int(np.random.default_rng([seed, 3]).integers(0, 2**63))
+    world_seed = realism_mod.world_seed(seed)
     out = []
     for k, t in enumerate(sweep_times_s):
         rng = np.random.default_rng([seed, 1, k])
-        rays_k = realism_mod.sweep_rays(rays, r, rng)
-        hits = raycast.cast(
+        rays_k, hits, rng_m, inten = realism_mod.measure_sweep(
             [scene.cylinders, scene.boxes, scene.swayed_crowns(t, r.wind_sway_m)],
             scene.ground,
-            rays_k,
+            rays,
             np.tile([xy[0], xy[1], z], (cols, 1)),
             np.tile(rot, (cols, 1, 1)),
+            r,
+            rng,
             world_seed,
-            r.porous_foliage,
         )
-        rng_m, inten = realism_mod.apply(hits, rays_k, r, rng, world_seed)
         ok = np.isfinite(rng_m)
         ring, col = np.nonzero(ok)
         # VeloView azimuth: clockwise from the sensor's +y axis, degrees.

@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 
 from legofn._core import sim_cell_uniform, sim_floor_echo, sim_floor_height
-from legofn.sim.raycast import Hits, SensorRays
+from legofn.sim.raycast import Hits, SensorRays, cast
 from legofn.sim.scene import GROUND
 
 
@@ -196,3 +196,20 @@ def sweep_rays(rays: SensorRays, r: Realism, rng: np.random.Generator) -> Sensor
         return rays
     step = 2 * np.pi / rays.shape[1]
     return rays.turned(float(rng.uniform(-0.5, 0.5)) * step)
+
+
+def world_seed(seed: int) -> int:
+    """The scene's one seed for what is fixed in the world (leaves, floor, mixed pixels); the
+    sweeps draw their noise from streams of their own."""
+    return int(np.random.default_rng([seed, 3]).integers(0, 2**63))
+
+
+def measure_sweep(
+    prims, ground, rays: SensorRays, origins, rotations, r: Realism, rng, world_seed: int
+) -> tuple[SensorRays, Hits, np.ndarray, np.ndarray]:
+    """One sweep as the sensor reports it: its beams (sweep_rays), what they hit in the fixed
+    world (raycast.cast), and the measured ranges and intensities (apply)."""
+    rays_k = sweep_rays(rays, r, rng)
+    hits = cast(prims, ground, rays_k, origins, rotations, world_seed, r.porous_foliage)
+    rng_m, inten = apply(hits, rays_k, r, rng, world_seed)
+    return rays_k, hits, rng_m, inten

@@ -117,11 +117,10 @@ def simulate(
     times = traj.times_s[0] + idx * period
     T_world = traj.matrix(times)
     T_ref_world = invert_poses(T_world[0])
-    world_seed = int(np.random.default_rng([seed, 3]).integers(0, 2**63))
+    world_seed = realism_mod.world_seed(seed)
     scans, ptimes, labels, boxes = [], [], [], []
     for n, (k, t0) in enumerate(zip(idx, times, strict=True)):
         r_k = np.random.default_rng([seed, 1, int(k)])
-        rays_k = realism_mod.sweep_rays(rays, realism, r_k)
         col_t = t0 + rays.column_time_s if realism.motion_distortion else np.full(rays.shape[1], t0)
         rot, pos = traj.pose(col_t)
         cyl_a, box_a, bx = scene.actor_prims(t0 + 0.5 * period)
@@ -131,10 +130,9 @@ def simulate(
             scene.swayed_crowns(t0, realism.wind_sway_m),
         ]
         # The foliage and the floor are fixed in the world: one leaf and floor seed per scene.
-        hits = raycast.cast(
-            prims, scene.ground, rays_k, pos, rot, world_seed, realism.porous_foliage
+        rays_k, hits, rng_m, inten = realism_mod.measure_sweep(
+            prims, scene.ground, rays, pos, rot, realism, r_k, world_seed
         )
-        rng_m, inten = realism_mod.apply(hits, rays_k, realism, r_k, world_seed)
         # Points in firing order (column by column), in the sensor frame at their firing time.
         ok = np.isfinite(rng_m).T
         xyz = (rays_k.dirs.transpose(1, 0, 2) * np.where(ok, rng_m.T, 0)[..., None])[ok]
