@@ -131,15 +131,16 @@ def _floor_echo(h: Hits, r: Realism, rng_m: np.ndarray, cos: np.ndarray, seed: i
 
 
 def apply(
-    h: Hits, sensor: SensorRays, r: Realism, rng: np.random.Generator, world_seed: int = 0
+    h: Hits, sensor: SensorRays, r: Realism, rng: np.random.Generator, world_seed: int
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Measured range (rows, cols; inf = no return) and intensity in [0, 1] from ideal hits.
-    Noise, dropouts and mixed pixels are drawn from rng (new every sweep); the floor's relief
-    and grass from world_seed (fixed for a scene, see floor_height)."""
+    """Measured range (rows, cols; inf = no return) and intensity in [0, 1] from the ideal hits
+    of raycast.cast (with their world points). Noise and dropouts are drawn from rng (new every
+    sweep); the floor's relief and grass and which depth edges give mixed pixels from
+    world_seed (fixed for a scene, see floor_height)."""
     rows, cols = sensor.shape
     rng_m = h.range_m.copy()
     cos = np.clip(h.cos_incidence, 0.02, 1.0)
-    if (r.grass_height_m > 0 or r.floor_relief_m > 0) and h.point_world is not None:
+    if r.grass_height_m > 0 or r.floor_relief_m > 0:
         rng_m = _floor_echo(h, r, rng_m, cos, world_seed)
     if r.mixed_pixel_prob > 0:
         # At a depth edge the beam footprint covers both surfaces; the echo lands in between,
@@ -153,11 +154,8 @@ def apply(
         ec2 = (ec + 1) % cols
         far_is_next = rng_m[er, ec2] > rng_m[er, ec]
         fc, nc = np.where(far_is_next, ec2, ec), np.where(far_is_next, ec, ec2)
-        if h.point_world is not None:
-            u = _cell_uniform(h.point_world[er, nc], 0.02, world_seed)
-            share = _cell_uniform(h.point_world[er, nc], 0.02, world_seed + 2)
-        else:
-            u, share = rng.random(len(er)), rng.random(len(er))
+        u = _cell_uniform(h.point_world[er, nc], 0.02, world_seed)
+        share = _cell_uniform(h.point_world[er, nc], 0.02, world_seed + 2)
         keep = u < r.mixed_pixel_prob
         er, fc, ec, ec2, share = er[keep], fc[keep], ec[keep], ec2[keep], share[keep]
         near = np.minimum(rng_m[er, ec], rng_m[er, ec2])
