@@ -155,7 +155,7 @@ mapping:
   huber_delta_m: 0.1
   keyframes:
     angle_rad: 0.2
-    distance_m: 1.0
+    distance_m: 0.5
     edge_voxel_m: 0.2
     loop_voxel_m: 0.4
     scan_max_edge_points: 1500

@@ -19,14 +19,14 @@ from legofn.eval import Trajectory, ate
 from legofn.sim import simulate
 
 # Every 5th sweep (0.4-0.75 m between scans), 225-260 scans per cut: 30-60 s per cut for the
-# three methods. ATE RMSE none / icp / fn (m) measured on seeds 0, 1, 2 (docs/results.md):
-#   scene1-short: 0.048/0.083/0.042  0.066/0.108/0.062  0.131/0.128/0.089
-#   scene3-short: 0.057/0.064/0.058  0.127/0.131/0.111  0.048/0.043/0.045
-#   farm-short:   0.094/0.084/0.080  0.089/0.095/0.088  0.094/0.113/0.093
-# fn is below icp on 8 of 9 and below none on 8 of 9; where it is not below none (scene3-short
-# seed 0) odometry alone barely drifts, every loop agrees with it within the loop factors'
-# sigma floor (0.05 m) and fn is 1 mm above it. The test seed is the first one (0), not picked
-# for a margin.
+# three methods. ATE RMSE none / icp / fn (m) measured on seeds 0, 1, 2 (docs/results.md, with
+# keyframes every 0.5 m, on the simulator's ride as first written):
+#   scene1-short: 0.038/0.034/0.034  0.040/0.040/0.032  0.090/0.099/0.062
+#   scene3-short: 0.051/0.044/0.048  0.090/0.071/0.075  0.063/0.036/0.038
+#   farm-short:   0.112/0.069/0.065  0.065/0.059/0.059  0.076/0.072/0.073
+# fn is below none on 9 of 9 and at or below icp on 5 of 9: on scene3-short 2-4 mm above icp
+# (farm-short seed 2: 1 mm), and on today's simulator (seed 0) 4 mm below it (0.043 / 0.047 m).
+# The test seed is the first one (0), not picked for a margin.
 SEED = 0
 STRIDE = 5
 CUTS = ("scene1-short", "scene3-short", "farm-short")
@@ -35,8 +35,7 @@ METHODS = ("none", "icp", "fn")
 # length; the bound for a faithful LeGO-LOAM (icp) is the loose end of that range.
 ICP_BOUND_FRACTION_OF_PATH = 0.005
 # Where odometry alone barely drifts, fn may only tie it: the loops then agree with odometry
-# within their sigma floor and move the trajectory by a few millimetres (measured above: fn
-# within 2 mm of none where it is not below it).
+# within their sigma floor and move the trajectory by a few millimetres.
 TIE_WITH_ODOMETRY_M = 0.003
 # A registered loop pose this far from the truth is a wrong constraint (the runs' ATE is
 # 0.1-0.3 m; a wrong match is off by a tree spacing, 2.5 m, or a row spacing, 4.5 m).

@@ -1,16 +1,16 @@
 """Scale: the estimated path is as long as the driven one. Simulated rs16 (16 beams), default
 realism (bumpy ground with floor relief and grass clumps, crowns of fixed leaves, range noise,
-mixed pixels, motion distortion), between tree rows, loop closure off so that the odometry and
-mapping are what is measured.
+mixed pixels, motion distortion, the ride over the floor), between tree rows, loop closure off so
+that the odometry and mapping are what is measured.
 
-Sequences scored elsewhere came out 0.3-0.8 % short (Sim(3) scale 1.003-1.008). The cause found
+Sequences scored elsewhere came out 0.3-0.8 % short (Sim(3) scale 1.003-1.008). Causes found
 here: mapping matched silhouette edges (trunk flanks, crown outlines) against sub-map edges laid
 down from earlier viewpoints; a silhouette's place on the object moves with the viewer, so those
-matches pulled each scan back towards the keyframes (MappingConfig::edge_weight). On the
-simulator whose leaves stay put (docs/simulator.md) the straight drive is 0.2-0.4 % short again;
-with solid crowns it keeps its length (1.00003, seed 1), so the porous canopy's matches are the
-next cause, not yet removed: the 0.1 % goal is a strict expected failure, and 0.5 % guards what
-holds today."""
+matches pulled each scan back towards the keyframes (MappingConfig::edge_weight). Between porous
+crowns the canopy's surface matches do the same, the more the farther the scan is from the newest
+keyframe: with keyframes every 1 m the straight drive was 0.17-0.31 % short (seeds 0-2), every
+0.5 m (KeyframeConfig::distance_m) it keeps its length on average over seeds. The loop with
+headland turns is still short: a strict expected failure."""
 
 from __future__ import annotations
 
@@ -25,8 +25,9 @@ from legofn.sim.orchard import Block
 # Path length over poses 2 s apart (every 20th sweep): the per-sweep jitter of a few cm would
 # otherwise add its own length (~1 % over 0.1 m steps) to the estimate.
 STEP_SWEEPS = 20
-TOLERANCE = 0.001  # 0.1 % of the path: the goal
-GUARD = 0.005  # 0.5 %: what holds today on every seed
+TOLERANCE = 0.001  # 0.1 % of the path: the goal, for the bias (the mean over seeds)
+GUARD = 0.002  # 0.2 %: any one seed (the spread over seeds is ~0.1 %)
+SEEDS = [0, 1, 2, 3, 4]
 
 
 def _straight() -> scenarios.Plan:
@@ -61,34 +62,28 @@ def _straight_ratio(seed: int) -> tuple[float, float]:
     return _length_ratio("straight_path_length_test", seed, 300)
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_straight_drive_between_rows_stays_within_half_a_percent(seed):
-    """300 sweeps, 29 m. Measured (seeds 0-2): 0.9979, 0.9958, 0.9976. On the simulator before
-    its leaves stayed put: 0.9992, 0.9992, 1.0004; with edges weighted as planes (edge_weight 1)
-    0.9963, 0.9917, 0.9956."""
+@pytest.mark.parametrize("seed", SEEDS)
+def test_straight_drive_between_rows_stays_within_a_fifth_of_a_percent(seed):
+    """300 sweeps, 29 m. Measured (seeds 0-4): 1.00045, 1.00011, 1.00076, 0.99894, 0.99873; with
+    keyframes every 1 m (seeds 0-2) 0.99833, 0.99691, 0.99778."""
     ratio, true_m = _straight_ratio(seed)
     assert true_m > 25.0
     assert abs(ratio - 1.0) < GUARD, f"seed {seed}: estimated / true length {ratio:.5f}"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="0.2-0.4 % short between rows of porous crowns (0.9979 / 0.9958 / 0.9976, seeds "
-    "0-2); solid crowns keep the length: the canopy's matches pull it short, a cause not removed",
-)
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_straight_drive_between_rows_keeps_its_length(seed):
-    ratio, _ = _straight_ratio(seed)
-    assert abs(ratio - 1.0) < TOLERANCE, f"seed {seed}: estimated / true length {ratio:.5f}"
+def test_straight_drive_between_rows_keeps_its_length_on_average():
+    """No scale bias: the mean over the seeds is within 0.1 % (measured +0.0 %; with keyframes
+    every 1 m it was -0.23 % over seeds 0-2)."""
+    ratios = [_straight_ratio(seed)[0] for seed in SEEDS]
+    assert abs(np.mean(ratios) - 1.0) < TOLERANCE, f"ratios {np.round(ratios, 5)}"
 
 
 @pytest.mark.xfail(
     strict=True,
     raises=AssertionError,
-    reason="the demo loop (15 m rows, headland turns) comes out 0.6 % short (0.9942, seed 0; "
-    "on the simulator before its leaves stayed put 0.9942 / 0.9977 / 0.9945, seeds 0-2), in the "
-    "aisles as well as in the turns: the straight drive's cause and more",
+    reason="the demo loop (15 m rows, headland turns) comes out 0.2-0.4 % short (0.9962 / "
+    "0.9984 / 0.9957, seeds 0-2; with keyframes every 1 m 0.9942, seed 0), where the straight "
+    "drive keeps its length: the turns, whose heading is weakly observed between short rows",
 )
 @pytest.mark.parametrize("seed", [0])
 def test_loop_between_rows_keeps_its_length(seed):

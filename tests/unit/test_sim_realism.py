@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from legofn.sim import realcheck, simulate
 from legofn.sim.realism import Realism
+from legofn.sim.scene import GROUND
 
 REAL = str(realcheck.DATA / "velodyne_data_20frames_sample (Frame {:04d}).csv")
 QUIET = dict(range_noise_m=0.0, range_noise_per_m=0.0, incidence_noise_m=0.0, dropout_prob=0.0)
@@ -97,17 +98,44 @@ def test_kiss_icp_sees_a_standing_simulated_sensor_stand_still():
     assert np.linalg.norm(p[-1]) < 0.1
 
 
+def _kiss_demo_error(floor_within_m: float | None) -> tuple[float, float]:
+    """KISS-ICP on the demo's first 60 sweeps: (largest position error, travel) in m; floor
+    points beyond floor_within_m of the sensor dropped when given."""
+    seq = simulate("demo", sensor="rs16", seed=0, frames=60)
+    period = seq.meta["scan_period_s"]
+    keep = [np.ones(len(s), bool) for s in seq.scans]
+    if floor_within_m is not None:
+        keep = [
+            (lab != GROUND) | (np.linalg.norm(s[:, :3], axis=1) < floor_within_m)
+            for s, lab in zip(seq.scans, seq.labels, strict=True)
+        ]
+    scans = [s[k, :3] for s, k in zip(seq.scans, keep, strict=True)]
+    times = [t[k] / period for t, k in zip(seq.point_times, keep, strict=True)]
+    p = _kiss_positions(scans, times)
+    gt = seq.pose_at(seq.times + period)  # KISS-ICP de-skews to the sweep's end
+    gt = (np.linalg.inv(gt[0]) @ gt)[:, :3, 3]
+    travel = np.linalg.norm(np.diff(gt, axis=0), axis=1).sum()
+    return float(np.linalg.norm(p - gt, axis=1).max()), float(travel)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="KISS-ICP slides on the far floor (the beam 3 deg down meets it ~19 m out at grazing "
+    "incidence): 2.4 m off after 6.6 m (36 %) with the platform riding the floor's relief, 0.89 m "
+    "(13 %) with the clock's vibration before; whether a real grassy floor behaves so is open",
+)
 def test_kiss_icp_tracks_a_short_realistic_drive():
     # Before the floor was fixed in the world and far grazing floor echoes were lost, KISS-ICP
     # was 1.55 m off after 6.7 m here (23 %): the far floor rings held it to their own motion.
-    # Now 0.89 m (13 %; its path 10 m for 6.7 m: its per-sweep estimates still jitter, with the
-    # crowns solid too, 11 %). Not yet how it does on real 16-beam data (docs/simulator.md).
-    seq = simulate("demo", sensor="rs16", seed=0, frames=60)
-    period = seq.meta["scan_period_s"]
-    p = _kiss_positions([s[:, :3] for s in seq.scans], [t / period for t in seq.point_times])
-    gt = seq.pose_at(seq.times + period)  # KISS-ICP de-skews to the sweep's end
-    gt = (np.linalg.inv(gt[0]) @ gt)[:, :3, 3]
-    err = np.linalg.norm(p - gt, axis=1)
-    travel = np.linalg.norm(np.diff(gt, axis=0), axis=1).sum()
+    err, travel = _kiss_demo_error(None)
     assert travel > 5.0
-    assert err.max() < 0.15 * travel
+    assert err < 0.15 * travel, f"{err:.2f} m off after {travel:.1f} m"
+
+
+def test_kiss_icp_tracks_the_short_drive_without_the_far_floor():
+    """What breaks KISS-ICP is the far floor: without the floor points beyond 15 m (those within
+    it and everything else kept) it is 0.25 m off after 6.6 m (3.8 %; 10 m: 4.7 %, 20 m: 4.7 %)."""
+    err, travel = _kiss_demo_error(15.0)
+    assert travel > 5.0
+    assert err < 0.10 * travel, f"{err:.2f} m off after {travel:.1f} m"

@@ -37,12 +37,12 @@ class Realism:
     firing_phase_jitter: bool = True  # each sweep fires up to half a step off the last's
     ground_bumps_m: float = 0.08  # std of ground bumps (wavelength ~15 m)
     ground_roughness_m: float = 0.02  # std of short-wavelength ground roughness
-    vibration_rad: float = 0.004  # std of roll/pitch shaking of the platform (true motion)
+    ride_relief: bool = True  # the wheels ride the floor's relief (true motion, while driving)
     intensity_noise: float = 0.05  # relative std of intensity
 
     @staticmethod
     def ideal_sensor() -> Realism:
-        """The same orchard (porous canopy, floor relief, grass, bumps, platform vibration)
+        """The same orchard (porous canopy, floor relief, grass, bumps, the ride over them)
         seen by a perfect sensor: exact ranges, every echo returned, no mixed pixels, the whole
         sweep taken at once."""
         return Realism(**_PERFECT_SENSOR)
@@ -79,7 +79,7 @@ _RIGID_WORLD = dict(
     floor_relief_m=0.0,
     ground_bumps_m=0.0,
     ground_roughness_m=0.0,
-    vibration_rad=0.0,
+    ride_relief=False,
 )
 
 
@@ -194,6 +194,15 @@ def sweep_rays(rays: SensorRays, r: Realism, rng: np.random.Generator) -> Sensor
         return rays
     step = 2 * np.pi / rays.shape[1]
     return rays.turned(float(rng.uniform(-0.5, 0.5)) * step)
+
+
+def wheel_relief(r: Realism, seed: int):
+    """The soil's relief (floor_height without the grass, which the wheels press down) as a
+    function of world (x, y), for the wheels to ride; None when they ride a smooth floor."""
+    if not r.ride_relief or r.floor_relief_m <= 0:
+        return None
+    soil = dataclasses.replace(r, grass_height_m=0.0, grass_cover=0.0)
+    return lambda x, y: floor_height(soil, x, y, seed)
 
 
 def world_seed(seed: int) -> int:

@@ -228,14 +228,15 @@ def orchard_scene(
 
 
 def build(
-    name: str, rng: np.random.Generator, realism: Realism, mount_height_m: float
+    name: str, rng: np.random.Generator, realism: Realism, mount_height_m: float, relief=None
 ) -> tuple[Scene, Trajectory, dict]:
+    """The scene and the drive; `relief` is what the wheels ride (realism.wheel_relief)."""
     plan = SCENARIOS[name]()
     xy = smooth(plan.path_xy, 1.0)
     xy = add_weave(xy, rng, plan.weave_m, 6.0)
     scene = orchard_scene(rng, plan, realism, xy)
     t, p, yaw = time_path(xy, plan.speed_mps, stops=plan.stops)
-    traj = drive_on_ground(t, p, yaw, scene.ground, mount_height_m, rng, realism.vibration_rad)
+    traj = drive_on_ground(t, p, yaw, scene.ground, mount_height_m, relief)
     info = {
         "blocks": [dataclasses.asdict(b) for b in plan.blocks],
         "speed_mps": plan.speed_mps,

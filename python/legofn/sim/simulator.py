@@ -97,16 +97,20 @@ def simulate(
     preset = load_preset(sensor)
     rays = raycast.SensorRays.from_preset(preset)
     rng = np.random.default_rng([seed, 0])
+    world_seed = realism_mod.world_seed(seed)
+    relief = realism_mod.wheel_relief(realism, world_seed)
     if trajectory is not None:
         from legofn.sim import tracks
 
-        scene, traj, info = tracks.build(scenario, trajectory, rng, realism, preset.mount_height_m)
+        scene, traj, info = tracks.build(
+            scenario, trajectory, rng, realism, preset.mount_height_m, relief
+        )
     elif scenario in ("orchard", "town"):
         raise InputError(
             None, f"scenario '{scenario}' is built around a recorded path: give --trajectory"
         )
     elif scenario in scenarios.SCENARIOS:
-        scene, traj, info = scenarios.build(scenario, rng, realism, preset.mount_height_m)
+        scene, traj, info = scenarios.build(scenario, rng, realism, preset.mount_height_m, relief)
     else:
         known = ", ".join([*scenarios.SCENARIOS, "orchard/town with --trajectory"])
         raise InputError(None, f"unknown scenario '{scenario}' (known: {known})")
@@ -117,7 +121,6 @@ def simulate(
     times = traj.times_s[0] + idx * period
     T_world = traj.matrix(times)
     T_ref_world = invert_poses(T_world[0])
-    world_seed = realism_mod.world_seed(seed)
     scans, ptimes, labels, boxes = [], [], [], []
     for n, (k, t0) in enumerate(zip(idx, times, strict=True)):
         r_k = np.random.default_rng([seed, 1, int(k)])

@@ -80,6 +80,7 @@ def build(
     rng: np.random.Generator,
     realism: Realism,
     mount_height_m: float,
+    relief=None,
 ) -> tuple[Scene, Trajectory, dict]:
     tr = read_track(path)
     if len(tr.times_s) < 2:
@@ -117,9 +118,7 @@ def build(
         plan = scenarios.Plan([_fit_block(drive)], drive, 1.0, slope=(0.0, 0.0))
         scene = scenarios.orchard_scene(rng, plan, realism, _thin(drive, 0.5), base=base)
     if tr.quats is None:
-        traj = drive_on_ground(
-            t, xy100, yaw100, scene.ground, mount_height_m, rng, realism.vibration_rad
-        )
+        traj = drive_on_ground(t, xy100, yaw100, scene.ground, mount_height_m, relief)
     else:
         traj = Trajectory(tr.times_s, tr.positions, tr.quats)
     return scene, traj, info

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from scipy import signal
 
 from legofn.errors import InputError
 from legofn.sim.geometry import (
@@ -52,32 +54,57 @@ def drive_on_ground(
     yaw_rad: np.ndarray,
     ground: Ground,
     mount_height_m: float,
-    rng: np.random.Generator,
-    vibration_rad: float = 0.0,
+    relief: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
     wheelbase_m: float = 1.0,
     track_m: float = 0.8,
 ) -> Trajectory:
     """A vehicle following (xy, yaw) on the ground: height and roll/pitch follow the terrain
-    under its wheels, plus a shaking of the platform (true motion, part of the ground truth)."""
+    under its wheels. `relief(x, y)` is the soil's cm-scale relief that the wheels also ride
+    (true motion: the platform shakes as it drives over it, and not while it stands)."""
     c, s = np.cos(yaw_rad), np.sin(yaw_rad)
     fwd, left = np.stack([c, s], 1), np.stack([-s, c], 1)
-    h = ground.height
-    hf = h(*(xy + 0.5 * wheelbase_m * fwd).T)
-    hb = h(*(xy - 0.5 * wheelbase_m * fwd).T)
-    hl = h(*(xy + 0.5 * track_m * left).T)
-    hr = h(*(xy - 0.5 * track_m * left).T)
-    pitch = -np.arctan2(hf - hb, wheelbase_m)
-    roll = np.arctan2(hl - hr, track_m)
-    z = 0.25 * (hf + hb + hl + hr) + mount_height_m
-    if vibration_rad > 0:
-        k = np.ones(7) / 7  # shaking at a few Hz for samples at 100 Hz
-        for arr in (roll, pitch):
-            shake = np.convolve(rng.standard_normal(len(arr) + 6), k, mode="valid")
-            arr += vibration_rad * shake / max(shake.std(), 1e-9)
-        zs = np.convolve(rng.standard_normal(len(z) + 6), k, mode="valid")
-        z = z + 2 * vibration_rad * zs / max(zs.std(), 1e-9)  # a few millimetres
+    # Four wheels at the corners: front-left, front-right, rear-left, rear-right.
+    at = [
+        (a * 0.5 * wheelbase_m) * fwd + (b * 0.5 * track_m) * left for a in (1, -1) for b in (1, -1)
+    ]
+    h = [ground.height(*(xy + w).T) for w in at]
+    if relief is not None:
+        dt = float(np.median(np.diff(times_s)))
+        h = [
+            hw + _body_filter(_tyre_patch(relief, xy + w, fwd, left), dt)
+            for hw, w in zip(h, at, strict=True)
+        ]
+    fl, fr, rl, rr = h
+    pitch = -np.arctan2(0.5 * (fl + fr - rl - rr), wheelbase_m)
+    roll = np.arctan2(0.5 * (fl + rl - fr - rr), track_m)
+    z = 0.25 * (fl + fr + rl + rr) + mount_height_m
     r = rpy_to_matrix(roll, pitch, yaw_rad)
     return Trajectory(np.asarray(times_s, float), np.column_stack([xy, z]), matrix_to_quat(r))
+
+
+TYRE_PATCH_M = (0.2, 0.2)  # a field robot's tyre (0.3-0.4 m across): footprint and envelope
+BODY_HZ, BODY_DAMPING = 4.0, 0.4  # the body's bounce on its tyres
+
+
+def _tyre_patch(relief, xy: np.ndarray, fwd: np.ndarray, left: np.ndarray) -> np.ndarray:
+    """The relief a tyre stands on: its mean over the footprint (a tyre bridges bumps shorter
+    than its patch, so the shortest waves of the relief barely move the wheel)."""
+    u = np.linspace(-0.5, 0.5, 3)
+    h = [
+        relief(*(xy + a * TYRE_PATCH_M[0] * fwd + b * TYRE_PATCH_M[1] * left).T)
+        for a in u
+        for b in u
+    ]
+    return np.mean(h, axis=0)
+
+
+def _body_filter(h: np.ndarray, dt_s: float) -> np.ndarray:
+    """The wheel's relief seen through the body's bounce on its tyres (a damped second-order
+    low-pass at BODY_HZ): at walking speed the relief's 0.1-1 m waves arrive at 1-10 Hz."""
+    wn = 2 * np.pi * BODY_HZ
+    b, a = signal.bilinear([wn**2], [1.0, 2 * BODY_DAMPING * wn, wn**2], fs=1.0 / dt_s)
+    out, _ = signal.lfilter(b, a, h, zi=signal.lfilter_zi(b, a) * h[0])
+    return out
 
 
 def _numbers(path: Path) -> np.ndarray:
