@@ -49,16 +49,20 @@ frontend:
 # free_space_hit_inflation_voxels of their own scan's returns, traced up to free_space_max_range_m; a point is free when its voxel
 # (and with free_space_neighbours its six neighbours) was passed by one of the latest
 # free_space_window_keyframes keyframes since the last loop correction. final_pass: at the end of
-# the run the free space of all keyframes at their final poses judges every keyframe's clusters
-# again (final_max_points per keyframe; dynamic at final_min_free_ratio), and the map loses the
-# points within final_radius_m of what it found (a vehicle parked, then driven away).
+# the run the free space of all keyframes and of every final_scan_stride-th scan between them (0:
+# keyframes only) at their final poses judges every keyframe's clusters again (final_max_points
+# per keyframe; dynamic at final_min_free_ratio of points in voxels passed by at least
+# final_min_passed_per_hit scans per scan with a return there), and the map loses the points
+# within final_radius_m of what it found (a vehicle parked, then driven away).
 dynamic_removal:
   enabled: true
   feature_radius_m: 0.3
   final_max_points: 6000
   final_min_free_ratio: 0.5
+  final_min_passed_per_hit: 1.0
   final_pass: true
   final_radius_m: 0.25
+  final_scan_stride: 1
   free_space_hit_inflation_voxels: 1
   free_space_hit_margin_m: 0.4
   free_space_keyframes: 10

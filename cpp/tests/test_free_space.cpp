@@ -98,11 +98,18 @@ struct Counts {
   int dynamic = 0, dynamic_removed = 0, static_removed = 0, static_points = 0;
 };
 
-/// Runs the final pass over the views; counts removed points by what they really are.
-Counts final_pass_counts(const std::vector<View>& views,
-                         const legofn::DynamicRemovalConfig& config) {
+/// Runs the final pass over the views (keyframes), with the beams of `between` (scans between
+/// keyframes, not judged); counts removed points by what they really are.
+Counts final_pass_counts(const std::vector<View>& views, const legofn::DynamicRemovalConfig& config,
+                         const std::vector<View>& between = {}) {
   const legofn::SensorModel s = sensor16();
-  std::vector<legofn::KeyframeBeams> beams;
+  std::vector<legofn::KeyframeBeams> beams, between_beams;
+  std::vector<Pose> between_poses;
+  for (const View& v : between) {
+    between_beams.push_back(
+        legofn::make_beams(legofn::RangeLookup(s, v.points_lidar), v.points_lidar, config));
+    between_poses.push_back(v.T_world_lidar);
+  }
   std::vector<legofn::KeyframeClusters> clusters;
   std::vector<Pose> poses;
   for (const View& v : views) {
@@ -113,7 +120,8 @@ Counts final_pass_counts(const std::vector<View>& views,
     clusters.push_back(legofn::make_clusters(v.points_lidar, v.labels, all));
     poses.push_back(v.T_world_lidar);
   }
-  const std::vector<PointCloud> removed = legofn::final_pass(beams, clusters, poses, config);
+  const std::vector<PointCloud> removed =
+      legofn::final_pass(beams, clusters, poses, config, between_beams, between_poses);
   Counts n;
   for (std::size_t k = 0; k < views.size(); ++k) {
     const View& v = views[k];
@@ -161,6 +169,23 @@ TEST(FreeSpaceMap, BeamsMarkWhatTheyPassedNotWhereTheyEnded) {
   EXPECT_THROW(legofn::FreeSpaceMap(0.0, 0.4), legofn::InvalidInput);
 }
 
+TEST(FreeSpaceMap, CountsTheScansThatPassedAVoxelAndThoseWithAReturnInIt) {
+  legofn::FreeSpaceMap map(0.2, 0.4);
+  const Vec3 origin(0.0, 0.1, 0.1), leaf(10.1, 0.1, 0.1), behind(20.1, 0.1, 0.1);
+  for (int k = 0; k < 3; ++k) map.insert(origin, {leaf}, {}, k);  // three scans hit the leaf
+  map.insert(origin, {behind}, {}, 3);                            // one sees through
+  EXPECT_EQ(map.hit_scans(leaf), 3);
+  EXPECT_EQ(map.passed_scans(leaf), 1);
+  EXPECT_EQ(map.passed_scans(Vec3(5.1, 0.1, 0.1)), 4);
+  EXPECT_TRUE(map.seen_through(leaf));
+  EXPECT_FALSE(map.mostly_seen_through(leaf, false, 1.0));  // outvoted by the hits
+  EXPECT_TRUE(map.mostly_seen_through(leaf, false, 0.3));
+  for (int k = 4; k < 6; ++k) map.insert(origin, {behind}, {}, k);
+  EXPECT_EQ(map.passed_scans(leaf), 3);
+  EXPECT_TRUE(map.mostly_seen_through(leaf, false, 1.0));
+  EXPECT_FALSE(map.mostly_seen_through(Vec3(2.0, 3.0, 0.1), false, 0.0));  // no beam there
+}
+
 TEST(FinalPass, PeopleWalkingThroughTheRowsAreRemovedTreesKept) {
   std::vector<View> views;
   for (int k = 0; k < 12; ++k) {
@@ -201,6 +226,40 @@ TEST(FinalPass, AVehicleParkedAndThenGoneIsRemovedOnceItsSpaceIsSeenEmpty) {
   ASSERT_GT(n.dynamic, 500);
   EXPECT_GE(n.dynamic_removed, 0.95 * n.dynamic) << n.dynamic_removed << " of " << n.dynamic;
   EXPECT_EQ(n.static_removed, 0);
+}
+
+TEST(FinalPass, ScansBetweenKeyframesSeeTheSpaceAMoverLeft) {
+  // The keyframes all saw the vehicle; only the scans after them saw its place empty.
+  const Box vehicle{Vec3(8.07, -2.2, -1.03), Vec3(11.87, -0.5, 0.77), 950, true};
+  std::vector<View> keyframes, between;
+  for (int k = 0; k < 12; ++k) {
+    std::vector<Box> boxes = orchard(0.08, static_cast<unsigned>(k));
+    if (k < 6) boxes.push_back(vehicle);
+    (k < 6 ? keyframes : between).push_back(scan_from(Vec3(0.6 * k, 0.0, 0.0), boxes));
+  }
+  EXPECT_EQ(final_pass_counts(keyframes, legofn::DynamicRemovalConfig{}).dynamic_removed, 0);
+  const Counts n = final_pass_counts(keyframes, legofn::DynamicRemovalConfig{}, between);
+  ASSERT_GT(n.dynamic, 500);
+  EXPECT_GE(n.dynamic_removed, 0.95 * n.dynamic) << n.dynamic_removed << " of " << n.dynamic;
+  EXPECT_EQ(n.static_removed, 0);  // the swaying crowns stay
+}
+
+TEST(FinalPass, AFewScansThroughACrownDoNotOutvoteTheScansThatHitIt) {
+  // A static crown the beams of two scans in twelve passed (gaps in porous foliage): without
+  // the vote it is taken for a mover, with it it stays.
+  const Box crown{Vec3(6.07, 1.2, -0.5), Vec3(7.27, 2.4, 0.77), 960, false};
+  std::vector<View> views;
+  for (int k = 0; k < 12; ++k) {
+    std::vector<Box> boxes = orchard();
+    if (k != 3 && k != 9) boxes.push_back(crown);
+    views.push_back(scan_from(Vec3(0.6 * k, 0.0, 0.0), boxes));
+  }
+  legofn::DynamicRemovalConfig no_vote;
+  no_vote.final_min_passed_per_hit = 0.0;
+  const Counts without = final_pass_counts(views, no_vote);
+  ASSERT_GT(without.static_points, 10000);
+  EXPECT_GT(without.static_removed, 100);
+  EXPECT_EQ(final_pass_counts(views, legofn::DynamicRemovalConfig{}).static_removed, 0);
 }
 
 TEST(FinalPass, ARemovedPointTakesNoNeighbourBeyondTheRadius) {

@@ -246,8 +246,10 @@ void bind_backend_configs(py::module_& m) {
       .LEGOFN_FIELD(D, strong_free_ratio)
       .LEGOFN_FIELD(D, final_pass)
       .LEGOFN_FIELD(D, final_min_free_ratio)
+      .LEGOFN_FIELD(D, final_min_passed_per_hit)
       .LEGOFN_FIELD(D, final_radius_m)
-      .LEGOFN_FIELD(D, final_max_points);
+      .LEGOFN_FIELD(D, final_max_points)
+      .LEGOFN_FIELD(D, final_scan_stride);
   using P = PoseGraphConfig;
   py::class_<P>(m, "PoseGraphConfig")
       .def(py::init<>())

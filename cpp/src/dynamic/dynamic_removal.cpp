@@ -212,7 +212,8 @@ std::vector<bool> DynamicObjectFilter::find_dynamic(
 std::vector<bool> find_dynamic_in_free_space(const PointCloud& points_world,
                                              const std::vector<int>& labels,
                                              const FreeSpaceMap& free_space, int min_cluster_points,
-                                             double min_free_ratio, bool neighbours) {
+                                             double min_free_ratio, bool neighbours,
+                                             double min_passed_per_hit) {
   if (labels.size() != points_world.size())
     throw InvalidInput("dynamic removal: one label per point is needed");
   int max_label = 0;
@@ -222,7 +223,7 @@ std::vector<bool> find_dynamic_in_free_space(const PointCloud& points_world,
     if (labels[i] <= 0) continue;
     const auto l = static_cast<std::size_t>(labels[i]);
     ++points[l];
-    if (free_space.seen_through(points_world[i], 0, neighbours)) ++seen[l];
+    if (free_space.mostly_seen_through(points_world[i], neighbours, min_passed_per_hit)) ++seen[l];
   }
   std::vector<bool> dynamic(labels.size(), false);
   for (std::size_t i = 0; i < labels.size(); ++i) {

@@ -52,21 +52,28 @@ KeyframeClusters make_clusters(const PointCloud& segmented, const std::vector<in
 std::vector<PointCloud> final_pass(const std::vector<KeyframeBeams>& beams,
                                    const std::vector<KeyframeClusters>& clusters,
                                    const std::vector<Pose>& T_world_lidar,
-                                   const DynamicRemovalConfig& config) {
+                                   const DynamicRemovalConfig& config,
+                                   const std::vector<KeyframeBeams>& between_beams,
+                                   const std::vector<Pose>& T_world_between) {
   if (beams.size() != T_world_lidar.size() || clusters.size() != T_world_lidar.size())
     throw InvalidInput("final pass: one beam set, cluster set and pose per keyframe is needed");
+  if (between_beams.size() != T_world_between.size())
+    throw InvalidInput("final pass: one pose per scan between keyframes is needed");
   FreeSpaceMap free_space(config.free_space_voxel_m, config.free_space_hit_margin_m,
                           config.free_space_hit_inflation_voxels, config.free_space_max_range_m);
   for (std::size_t k = 0; k < beams.size(); ++k)
     insert_beams(free_space, beams[k], T_world_lidar[k], static_cast<int>(k));
+  // Stamps only bound online queries: the final pass takes all evidence.
+  for (std::size_t k = 0; k < between_beams.size(); ++k)
+    insert_beams(free_space, between_beams[k], T_world_between[k], 0);
   std::vector<PointCloud> removed(clusters.size());
   for (std::size_t k = 0; k < clusters.size(); ++k) {
     PointCloud world;
     world.reserve(clusters[k].points_lidar.size());
     for (const Vec3& p : clusters[k].points_lidar) world.push_back(T_world_lidar[k] * p);
-    const std::vector<bool> dynamic =
-        find_dynamic_in_free_space(world, clusters[k].labels, free_space, config.min_cluster_points,
-                                   config.final_min_free_ratio, config.free_space_neighbours);
+    const std::vector<bool> dynamic = find_dynamic_in_free_space(
+        world, clusters[k].labels, free_space, config.min_cluster_points,
+        config.final_min_free_ratio, config.free_space_neighbours, config.final_min_passed_per_hit);
     for (std::size_t i = 0; i < dynamic.size(); ++i)
       if (dynamic[i]) removed[k].push_back(clusters[k].points_lidar[i]);
   }

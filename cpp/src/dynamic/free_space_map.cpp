@@ -47,26 +47,29 @@ std::int64_t floor_div(std::int64_t a, std::int64_t b) {
 
 }  // namespace
 
-int FreeSpaceMap::stamp_of(std::int64_t x, std::int64_t y, std::int64_t z) const {
+FreeSpaceMap::Cell FreeSpaceMap::cell(std::int64_t x, std::int64_t y, std::int64_t z) const {
   const std::int64_t cx = floor_div(x, kChunk), cy = floor_div(y, kChunk),
                      cz = floor_div(z, kChunk);
   const auto it = chunks_.find(pack(cx, cy, cz));
-  if (it == chunks_.end()) return -1;
+  if (it == chunks_.end()) return Cell{};
   return (
       *it->second)[((x - cx * kChunk) * kChunk + (y - cy * kChunk)) * kChunk + (z - cz * kChunk)];
 }
 
-int& FreeSpaceMap::slot(std::int64_t x, std::int64_t y, std::int64_t z) {
+FreeSpaceMap::Cell FreeSpaceMap::cell_at(const Vec3& p) const {
+  return cell(static_cast<std::int64_t>(std::floor(p.x() / voxel_m_)),
+              static_cast<std::int64_t>(std::floor(p.y() / voxel_m_)),
+              static_cast<std::int64_t>(std::floor(p.z() / voxel_m_)));
+}
+
+FreeSpaceMap::Cell& FreeSpaceMap::slot(std::int64_t x, std::int64_t y, std::int64_t z) {
   const std::int64_t cx = floor_div(x, kChunk), cy = floor_div(y, kChunk),
                      cz = floor_div(z, kChunk);
   const std::uint64_t k = pack(cx, cy, cz);
   // A scan's voxels come in runs along z within a chunk: the last chunk is asked again first.
   if (k != last_key_ || !last_chunk_) {
     auto& c = chunks_[k];
-    if (!c) {
-      c = std::make_unique<Chunk>();
-      c->fill(-1);
-    }
+    if (!c) c = std::make_unique<Chunk>();
     last_key_ = k;
     last_chunk_ = c.get();
   }
@@ -138,11 +141,12 @@ void FreeSpaceMap::insert(const Vec3& origin_world, const PointCloud& ends_world
     vlo[a] = static_cast<std::int64_t>(std::floor(lo[a] / voxel_m_)) - r - 1;
     vhi[a] = static_cast<std::int64_t>(std::floor(hi[a] / voxel_m_)) + r + 1;
   }
-  LocalGrid hits(vlo, vhi), passed(vlo, vhi);
+  LocalGrid hits(vlo, vhi), passed(vlo, vhi), returns(vlo, vhi);
   for (const Vec3& p : ends_world) {
     const auto x = static_cast<std::int64_t>(std::floor(p.x() / voxel_m_));
     const auto y = static_cast<std::int64_t>(std::floor(p.y() / voxel_m_));
     const auto z = static_cast<std::int64_t>(std::floor(p.z() / voxel_m_));
+    if (const std::int64_t i = returns.index(x, y, z); i >= 0) returns.set(i);
     for (int dx = -r; dx <= r; ++dx)
       for (int dy = -r; dy <= r; ++dy)
         for (int dz = -r; dz <= r; ++dz)
@@ -156,10 +160,16 @@ void FreeSpaceMap::insert(const Vec3& origin_world, const PointCloud& ends_world
     trace(origin_world, p, (p - origin_world).norm() - hit_margin_m_, mark);
   for (const Vec3& p : ends_no_return_world)
     trace(origin_world, p, (p - origin_world).norm(), mark);
+  constexpr std::uint16_t kMaxCount = 0xffff;
   passed.for_each([&](std::int64_t x, std::int64_t y, std::int64_t z) {
-    int& s = slot(x, y, z);
-    if (s < 0) ++size_;
-    if (s < stamp) s = stamp;
+    Cell& c = slot(x, y, z);
+    if (c.stamp < 0) ++size_;
+    if (c.stamp < stamp) c.stamp = stamp;
+    if (c.passed < kMaxCount) ++c.passed;
+  });
+  returns.for_each([&](std::int64_t x, std::int64_t y, std::int64_t z) {
+    Cell& c = slot(x, y, z);
+    if (c.hit < kMaxCount) ++c.hit;
   });
 }
 
@@ -204,7 +214,7 @@ void FreeSpaceMap::trace(const Vec3& origin, const Vec3& end, double stop_m, Mar
 
 bool FreeSpaceMap::seen_through(const Vec3& p_world, int min_stamp, bool neighbours) const {
   const auto free = [&](std::int64_t x, std::int64_t y, std::int64_t z) {
-    const int s = stamp_of(x, y, z);
+    const int s = cell(x, y, z).stamp;
     return s >= 0 && s >= min_stamp;
   };
   const auto x = static_cast<std::int64_t>(std::floor(p_world.x() / voxel_m_));
@@ -216,16 +226,23 @@ bool FreeSpaceMap::seen_through(const Vec3& p_world, int min_stamp, bool neighbo
          free(x, y, z - 1) && free(x, y, z + 1);
 }
 
+bool FreeSpaceMap::mostly_seen_through(const Vec3& p_world, bool neighbours,
+                                       double min_passed_per_hit) const {
+  if (!seen_through(p_world, 0, neighbours)) return false;
+  const Cell c = cell_at(p_world);
+  return c.passed >= min_passed_per_hit * c.hit;
+}
+
 void FreeSpaceMap::forget_before(int min_stamp) {
   last_chunk_ = nullptr;
   for (auto it = chunks_.begin(); it != chunks_.end();) {
     bool any = false;
-    for (int& s : *it->second) {
-      if (s >= 0 && s < min_stamp) {
-        s = -1;
+    for (Cell& c : *it->second) {
+      if (c.stamp >= 0 && c.stamp < min_stamp) {
+        c = Cell{};
         --size_;
       }
-      any = any || s >= 0;
+      any = any || c.stamp >= 0;
     }
     it = any ? std::next(it) : chunks_.erase(it);
   }

@@ -202,6 +202,10 @@ FrameResult Pipeline::process(const Scan& scan) {
   T_world_last_odom_ = T_world_lidar;
   record_pose(T_world_lidar);
   result.T_world_lidar = T_world_lidar;
+  if (!keyframe) {
+    ScopedTimer timer(times.dynamic_ms);
+    keep_beams_between(scan_index, deskewed.empty() ? scan.points : deskewed);
+  }
   times.total_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   return result;
 }

@@ -32,6 +32,15 @@ ScanFeatures Pipeline::remove_dynamic_objects(const ScanFeatures& features, int 
   return kept;
 }
 
+void Pipeline::keep_beams_between(int scan_index, const PointCloud& scan_lidar) {
+  const DynamicRemovalConfig& dr = config_.dynamic_removal;
+  if (!dr.enabled || !dr.final_pass || dr.final_scan_stride <= 0 || keyframes_.empty() ||
+      scan_index % dr.final_scan_stride != 0)
+    return;
+  between_beams_.push_back(make_beams(RangeLookup(frontend_.sensor(), scan_lidar), scan_lidar, dr));
+  between_scans_.push_back(scan_index);
+}
+
 int Pipeline::free_space_min_keyframe(int keyframe) const {
   return std::max(keyframe - config_.dynamic_removal.free_space_window_keyframes,
                   free_space_from_keyframe_);
@@ -44,7 +53,9 @@ void Pipeline::finish() {
   if (!dr.enabled || !dr.final_pass || keyframes_.empty()) return;
   std::vector<Pose> poses;
   for (const Keyframe& kf : keyframes_.all()) poses.push_back(kf.T_world_lidar);
-  final_removed_ = final_pass(beams_, clusters_, poses, dr);
+  std::vector<Pose> between;
+  for (const int scan : between_scans_) between.push_back(trajectory_pose(scan));
+  final_removed_ = final_pass(beams_, clusters_, poses, dr, between_beams_, between);
 }
 
 std::vector<RemovedPoints> Pipeline::removed_dynamic_points() const {

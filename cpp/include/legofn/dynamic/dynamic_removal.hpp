@@ -80,9 +80,23 @@ struct DynamicRemovalConfig {
   /// free voxels is dynamic, and map points within final_radius_m of its points leave map().
   bool final_pass = true;
   double final_min_free_ratio = 0.5;
+  /// ... and each of those points' voxels was passed by at least this many scans per scan with
+  /// a return in it (0: any pass). With the scans between keyframes a porous crown of the next
+  /// row is seen through its gaps now and then and was taken for a mover (simulated demo
+  /// orchard: 4-6 % of the static map points); its voxels are hit by most of the scans that
+  /// look at them, while a mover's are hit only while it stood there.
+  double final_min_passed_per_hit = 1.0;
   double final_radius_m = 0.25;
   /// Points kept per keyframe for the final pass (every k-th clustered point; 0: all).
   int final_max_points = 6000;
+  /// The final pass also traces the beams of every final_scan_stride-th scan between keyframes
+  /// (0: keyframes only), at its final pose (hung off its keyframe). A 16-beam sensor sees a
+  /// mover beyond a tree row through gaps that open and close as it drives: a keyframe every
+  /// metre or so sees few of them, and a vehicle on a track parallel to the path is crossed by
+  /// each beam at one height only, so the space it left is seen empty from few viewpoints.
+  /// Simulated demo orchard, the voxels of the movers' points a beam of another scan passed
+  /// (14-30 m away): 53 % with the keyframes' beams, 83 % with every scan's.
+  int final_scan_stride = 1;
 };
 
 /// Minimum range per pixel of a spherical range image, for the free-space test.
@@ -139,11 +153,13 @@ class DynamicObjectFilter {
 /// and flat sets are left as they are). The removed segmented points go to `removed`.
 /// Final pass: per-point flags for one keyframe's clustered points (labels as find_dynamic),
 /// a cluster of >= min_cluster_points being dynamic when at least min_free_ratio of its points
-/// lie in voxels free_space saw through.
+/// lie in voxels free_space saw through, each passed by at least min_passed_per_hit times as
+/// many scans as had a return in it (FreeSpaceMap::mostly_seen_through; 0: any pass).
 std::vector<bool> find_dynamic_in_free_space(const PointCloud& points_world,
                                              const std::vector<int>& labels,
                                              const FreeSpaceMap& free_space, int min_cluster_points,
-                                             double min_free_ratio, bool neighbours = true);
+                                             double min_free_ratio, bool neighbours = true,
+                                             double min_passed_per_hit = 0.0);
 
 ScanFeatures remove_dynamic_points(const ScanFeatures& features,
                                    const std::vector<bool>& dynamic_segmented,

@@ -35,12 +35,15 @@ KeyframeClusters make_clusters(const PointCloud& segmented, const std::vector<in
                                const DynamicRemovalConfig& config);
 
 /// The final pass over the whole run: the free space of every keyframe's beams at its final
-/// pose (T_world_lidar[k]) judges every keyframe's clusters (find_dynamic_in_free_space).
+/// pose (T_world_lidar[k]), and of the scans between keyframes (between_beams, seen from
+/// T_world_between), judges every keyframe's clusters (find_dynamic_in_free_space).
 /// Returns, per keyframe, its clustered points found dynamic (LiDAR frame).
 std::vector<PointCloud> final_pass(const std::vector<KeyframeBeams>& beams,
                                    const std::vector<KeyframeClusters>& clusters,
                                    const std::vector<Pose>& T_world_lidar,
-                                   const DynamicRemovalConfig& config);
+                                   const DynamicRemovalConfig& config,
+                                   const std::vector<KeyframeBeams>& between_beams = {},
+                                   const std::vector<Pose>& T_world_between = {});
 
 /// The points of `cloud` farther than radius_m from every point of `removed` (inclusive bound:
 /// a point exactly at radius_m goes): what a removed point may take with it is bounded by

@@ -23,7 +23,9 @@ namespace legofn {
 ///    no hits there any more.
 /// Each marked voxel remembers the newest stamp (keyframe index) that marked it, so queries can
 /// ignore evidence older than a window (poses drift, and the drift of a revisit is corrected
-/// only later by a loop closure).
+/// only later by a loop closure), and every voxel counts the scans that passed it and the scans
+/// that had a return in it: a porous crown is passed by a few scans through its gaps but hit by
+/// most, the place a mover left by every scan that looks there afterwards.
 class FreeSpaceMap {
  public:
   /// voxel_m > 0, hit_margin_m >= 0, hit_inflation_voxels >= 0; beams are traced for at most
@@ -41,6 +43,13 @@ class FreeSpaceMap {
   /// along it, past the margin, and passes the air in the face's voxels, but never the voxels
   /// behind the face.
   bool seen_through(const Vec3& p_world, int min_stamp = 0, bool neighbours = false) const;
+  /// seen_through(p_world, 0, neighbours), and p's voxel was passed by at least
+  /// min_passed_per_hit times as many scans as had a return in it (free space outweighs what
+  /// was seen there, as an occupancy grid's votes).
+  bool mostly_seen_through(const Vec3& p_world, bool neighbours, double min_passed_per_hit) const;
+  /// Scans that passed the voxel of p_world, and scans with a return in it.
+  int passed_scans(const Vec3& p_world) const { return cell_at(p_world).passed; }
+  int hit_scans(const Vec3& p_world) const { return cell_at(p_world).hit; }
   /// Drops the voxels last marked before min_stamp (bounds the memory of a long run).
   void forget_before(int min_stamp);
   void clear() {
@@ -61,14 +70,21 @@ class FreeSpaceMap {
   double hit_margin_m_;
   int hit_inflation_;
   double max_range_m_;
-  /// Stamp of a voxel (-1: never seen through), or a new chunk's slot for it.
-  int stamp_of(std::int64_t x, std::int64_t y, std::int64_t z) const;
-  int& slot(std::int64_t x, std::int64_t y, std::int64_t z);
+  /// A voxel: the newest stamp that saw through it (-1: none) and its scan counts (saturating).
+  struct Cell {
+    int stamp = -1;
+    std::uint16_t passed = 0;
+    std::uint16_t hit = 0;
+  };
+  /// A voxel's cell (a default one if never touched), or a new chunk's slot for it.
+  Cell cell(std::int64_t x, std::int64_t y, std::int64_t z) const;
+  Cell cell_at(const Vec3& p_world) const;
+  Cell& slot(std::int64_t x, std::int64_t y, std::int64_t z);
 
   /// Voxels in chunks of 8^3 (one hash look-up per chunk; a scan's passed voxels come chunk by
-  /// chunk): each holds the newest stamp that saw through it.
+  /// chunk).
   static constexpr int kChunk = 8;
-  using Chunk = std::array<int, kChunk * kChunk * kChunk>;
+  using Chunk = std::array<Cell, kChunk * kChunk * kChunk>;
   std::unordered_map<std::uint64_t, std::unique_ptr<Chunk>> chunks_;
   std::size_t size_ = 0;
   std::uint64_t last_key_ = 0;  ///< slot()'s cache (chunks never move: unique_ptr)

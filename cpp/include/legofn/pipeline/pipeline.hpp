@@ -113,6 +113,8 @@ class Pipeline {
   /// Makes the latest keyframe's local maps (built beside this scan) current, if any; returns
   /// the time the build spent on free space.
   double take_local_maps();
+  /// Keeps the beams of a scan between keyframes for the final pass (every final_scan_stride-th).
+  void keep_beams_between(int scan_index, const PointCloud& scan_lidar);
   /// The oldest keyframe whose free space a query of keyframe `keyframe` may use.
   int free_space_min_keyframe(int keyframe) const;
   void record_pose(const Pose& T_world_lidar);
@@ -140,6 +142,10 @@ class Pipeline {
   /// Per keyframe, for the final pass: its beams and its clusters after the online removal.
   std::vector<KeyframeBeams> beams_;
   std::vector<KeyframeClusters> clusters_;
+  /// The beams of scans between keyframes (DynamicRemovalConfig::final_scan_stride), and which
+  /// scan each is, for the final pass to see them from the scans' final poses.
+  std::vector<KeyframeBeams> between_beams_;
+  std::vector<int> between_scans_;
   int free_space_from_keyframe_ = 0;       ///< free space older than this moved with a loop closure
   std::vector<PointCloud> final_removed_;  ///< per keyframe (LiDAR frame), by finish()
 
