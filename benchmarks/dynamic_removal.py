@@ -5,7 +5,14 @@ For each sequence (scenario, seed, first --frames scans) LeGO-LOAM-FN runs twice
 process, with dynamic-object removal (online per keyframe and the final pass) and without it.
 DUFOMap (PyPI `dufomap`, its Python bindings) is fed the same keyframe scans (the raw points
 in each scan's LiDAR frame) and the same poses (the keyframes' final estimates of the run with
-removal), all integrated first, then each scan segmented. Scores:
+removal), all integrated first, then each scan segmented: its own example's recipe (run every
+scan with a 4x4 T_world_lidar and cloud_transform=True, oncePropagateCluster, segment).
+benchmarks/dufomap_check.py checks that convention on synthetic scans (the same labels as world
+points with the sensor's position; a person walking towards the sensor removed) and why DUFOMap
+finds almost nothing here: a mover on a track parallel to the path is crossed by each of the 16
+beams at one height, and d_p >= 1 inflates the unknown space between the beam lines over the
+free voxels there (with every scan and true poses instead of the keyframes: DA 0.1 % at 0.1 m,
+3.0 % at 0.2 m on demo seed 0). Scores:
 
 - SA (static points kept / static points) and DA (dynamic points removed / dynamic points),
   per point (legofn.eval.dynamic.static_dynamic_accuracy; simulator label 4 = dynamic): for
