@@ -12,9 +12,9 @@ from legofn.sim import simulate
 FRAMES = 150  # 15 s of the demo orchard: people walk in the neighbouring aisles, a car drives by
 
 
-def _run(seq, dynamic_removal: bool) -> Pipeline:
+def _run(seq, dynamic_removal: bool, **options) -> Pipeline:
     p = Pipeline(
-        {"loop": {"method": "none"}, "dynamic_removal": {"enabled": dynamic_removal}},
+        {"loop": {"method": "none"}, "dynamic_removal": {"enabled": dynamic_removal, **options}},
         sensor="rs16",
     )
     for i, scan in enumerate(seq.scans):
@@ -35,7 +35,9 @@ def test_removed_points_are_the_moving_people(demo_run):
     assert sum(len(pts) for _, pts in removed) == p.stats()["dynamic_points_removed"] > 0
     assert {i for i, _ in removed} <= set(p.keyframe_scans())
     scores = dynamic_removal_scores(p, seq.labels, seq.scans)
-    # Measured before the free-space voxels and the final pass (150 frames; seeds 0 / 1 / 2):
+    # Measured with the scans between keyframes in the final pass and its vote (150 frames;
+    # seeds 0 / 1 / 2): precision 0.75 / 0.74 / 0.74, recall 0.54 / 0.37 / 0.47, static share
+    # 2.6e-4 / 2.5e-4 / 2.7e-4. Before the free-space voxels and the final pass:
     # precision 0.81 / 0.81 / 0.75, recall 0.49 / 0.33 / 0.41, static share 8e-5 / 8e-5 / 1e-4
     # (with them, seed 0 before the supported-cluster rule used voxels only: 0.73, 0.49, 4e-4;
     # before the no-return free-space test and 10 views:
@@ -63,12 +65,13 @@ def test_the_map_keeps_fewer_trails_of_people_and_vehicles(demo_run):
     trail = ghost_points(with_removal.map(), seq.boxes, kf)
     trail_without = ghost_points(without.map(), seq.boxes, kf)
     assert trail_without > 20, "the scene has no moving objects in view"
-    # Measured (seeds 0 / 1 / 2): 17 of 346, 171 of 421, 23 of 291 points stay (before the
-    # voxel free space and the final pass: 52 of 333, 180 of 413, 47 of 341).
-    assert trail <= 0.15 * trail_without, (trail, trail_without)
+    # Measured (seeds 0 / 1 / 2): 24 of 350, 170 of 468, 23 of 332 points stay (keyframes only
+    # in the final pass: 40, 199, 40; before the voxel free space and the final pass, an older
+    # simulator: 52 of 333, 180 of 413, 47 of 341).
+    assert trail <= 0.10 * trail_without, (trail, trail_without)
     # The static map is the same: removal only takes out what moved. Measured before the voxels
     # and the final pass: 1.6 / 1.3 / 1.8 % fewer map voxels (with them: 2.0 / 1.6 / 1.8 %), the
-    # trails and the features within feature_radius_m of removed points.
+    # trails and the features within feature_radius_m of removed points; now 2.2 / 1.8 / 2.1 %.
     assert len(with_removal.map()) >= 0.97 * len(without.map())
 
 
@@ -88,10 +91,27 @@ def test_map_keeps_the_static_points_and_loses_the_moving_ones(demo_run):
     # Without removal nothing is removed: every static point kept, no dynamic one removed.
     assert off["SA"] == 1.0 and off["DA"] == 0.0, off
     assert off["dynamic_points_scored"] > 100, "the map holds no moving objects"
-    # Measured (150 frames; seeds 0 / 1 / 2): SA 0.996 / 0.995 / 0.997, DA 0.90 / 0.69 / 0.91
+    # Measured (150 frames; seeds 0 / 1 / 2): SA 0.994 / 0.994 / 0.994, DA 0.91 / 0.74 / 0.89
     # (seed 1: a vehicle on the track beyond the last row, seen through few gaps).
     assert on["SA"] >= 0.99, on
-    assert on["DA"] >= 0.8, on
+    assert on["DA"] >= 0.88, on
     assert on["ghost_points"] == ghost_points(
         with_removal.map(), seq.boxes, with_removal.keyframe_scans()
     )
+
+
+def test_the_scans_between_keyframes_show_more_of_the_space_movers_left(demo_run):
+    seq, with_between, _ = demo_run
+    keyframes_only = _run(seq, True, final_scan_stride=0)
+    kf = with_between.keyframe_scans()
+    assert kf == keyframes_only.keyframe_scans()
+    # Measured (seeds 0 / 1 / 2): 24 / 170 / 23 ghost points with them, 40 / 199 / 40 without;
+    # SA 0.994 / 0.994 / 0.994 with them (their vote keeps the porous crowns), 0.996 / 0.996 /
+    # 0.994 without; DA 0.91 / 0.74 / 0.89 against 0.88 / 0.70 / 0.86.
+    ghosts = ghost_points(with_between.map(), seq.boxes, kf)
+    ghosts_keyframes_only = ghost_points(keyframes_only.map(), seq.boxes, kf)
+    assert ghosts <= 0.8 * ghosts_keyframes_only, (ghosts, ghosts_keyframes_only)
+    on = map_scores(with_between, seq.labels, seq.scans)
+    before = map_scores(keyframes_only, seq.labels, seq.scans)
+    assert on["DA"] > before["DA"] + 0.01, (on, before)
+    assert on["SA"] >= 0.99, on
