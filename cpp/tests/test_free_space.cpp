@@ -247,7 +247,7 @@ TEST(FinalPass, ScansBetweenKeyframesSeeTheSpaceAMoverLeft) {
 TEST(FinalPass, AFewScansThroughACrownDoNotOutvoteTheScansThatHitIt) {
   // A static crown the beams of two scans in twelve passed (gaps in porous foliage): without
   // the vote it is taken for a mover, with it it stays.
-  const Box crown{Vec3(6.07, 1.2, -0.5), Vec3(7.27, 2.4, 0.77), 960, false};
+  const Box crown{Vec3(6.07, 1.23, -0.53), Vec3(7.27, 2.43, 0.77), 960, false};  // off the grid
   std::vector<View> views;
   for (int k = 0; k < 12; ++k) {
     std::vector<Box> boxes = orchard();

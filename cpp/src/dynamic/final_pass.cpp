@@ -11,13 +11,19 @@ namespace legofn {
 KeyframeBeams make_beams(const RangeLookup& ranges, const PointCloud& scan_lidar,
                          const DynamicRemovalConfig& config) {
   KeyframeBeams beams;
+  const auto to_float = [](const PointCloud& cloud) {
+    std::vector<Eigen::Vector3f> out;
+    out.reserve(cloud.size());
+    for (const Vec3& p : cloud) out.push_back(p.cast<float>());
+    return out;
+  };
   // One beam per voxel of returns: the free space a beam carves is about a voxel wide, so
   // thinner beams would trace the same voxels again.
-  beams.returns_lidar = voxel_downsample(scan_lidar, config.free_space_ray_voxel_m);
+  beams.returns_lidar = to_float(voxel_downsample(scan_lidar, config.free_space_ray_voxel_m));
   // Every second column: at no_return_ray_m neighbouring columns are closer together than a
   // voxel only within ~10 m, beyond that the sky's free space is sampled sparsely anyway.
   beams.no_return_lidar =
-      ranges.no_return_points(config.no_return_ray_m, config.no_return_window_columns, 2);
+      to_float(ranges.no_return_points(config.no_return_ray_m, config.no_return_window_columns, 2));
   return beams;
 }
 
@@ -26,8 +32,10 @@ void insert_beams(FreeSpaceMap& free_space, const KeyframeBeams& beams, const Po
   PointCloud returns_world, no_return_world;
   returns_world.reserve(beams.returns_lidar.size());
   no_return_world.reserve(beams.no_return_lidar.size());
-  for (const Vec3& p : beams.returns_lidar) returns_world.push_back(T_world_lidar * p);
-  for (const Vec3& p : beams.no_return_lidar) no_return_world.push_back(T_world_lidar * p);
+  for (const auto& p : beams.returns_lidar)
+    returns_world.push_back(T_world_lidar * p.cast<double>());
+  for (const auto& p : beams.no_return_lidar)
+    no_return_world.push_back(T_world_lidar * p.cast<double>());
   free_space.insert(T_world_lidar.translation(), returns_world, no_return_world, stamp);
 }
 

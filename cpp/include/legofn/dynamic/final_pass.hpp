@@ -12,9 +12,11 @@ namespace legofn {
 /// The beams of one keyframe's whole scan, in its (de-skewed) LiDAR frame: the returns thinned
 /// to one per DynamicRemovalConfig::free_space_ray_voxel_m voxel and, along beams without a
 /// return, points no_return_ray_m out.
+/// Single precision (1e-5 m at 150 m, far below a voxel): every scan's beams stay in memory
+/// until the final pass.
 struct KeyframeBeams {
-  PointCloud returns_lidar;
-  PointCloud no_return_lidar;
+  std::vector<Eigen::Vector3f> returns_lidar;
+  std::vector<Eigen::Vector3f> no_return_lidar;
 };
 
 KeyframeBeams make_beams(const RangeLookup& ranges, const PointCloud& scan_lidar,
