@@ -62,7 +62,7 @@ dynamic_removal:
   final_min_passed_per_hit: 1.0
   final_pass: true
   final_radius_m: 0.25
-  final_scan_stride: 1
+  final_scan_stride: 0
   free_space_hit_inflation_voxels: 1
   free_space_hit_margin_m: 0.4
   free_space_keyframes: 10

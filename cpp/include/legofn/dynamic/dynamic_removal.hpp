@@ -95,8 +95,12 @@ struct DynamicRemovalConfig {
   /// metre or so sees few of them, and a vehicle on a track parallel to the path is crossed by
   /// each beam at one height only, so the space it left is seen empty from few viewpoints.
   /// Simulated demo orchard, the voxels of the movers' points a beam of another scan passed
-  /// (14-30 m away): 53 % with the keyframes' beams, 83 % with every scan's.
-  int final_scan_stride = 1;
+  /// (14-30 m away): 53 % with the keyframes' beams, 83 % with every scan's. Off by default:
+  /// with a keyframe every 0.5 m it took 3.5 -> 5.6 ms per scan more in the run's thread and
+  /// ~0.08 MB per scan kept to the end of the run (800 MB over 10,000 scans), for DA 87.5 /
+  /// 53.2 / 88.8 -> 87.5 / 58.2 / 92.2 % and SA 99.40 / 99.71 / 98.64 -> 99.22 / 99.42 / 98.04 %
+  /// (demo, seeds 0-2, 150 scans).
+  int final_scan_stride = 0;
 };
 
 /// Minimum range per pixel of a spherical range image, for the free-space test.
