@@ -4,22 +4,13 @@ a person walking towards the sensor, and cannot see a vehicle on a track paralle
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
+import benchmark_module
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-
 
 def _check():
-    spec = importlib.util.spec_from_file_location(
-        "dufomap_check", ROOT / "benchmarks" / "dufomap_check.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return benchmark_module.load("dufomap_check")
 
 
 def test_dufomap_fed_like_the_benchmark_removes_an_approaching_person():

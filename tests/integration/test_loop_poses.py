@@ -4,23 +4,15 @@ benchmarks/loop_errors.py, which compares accepted loops with ground truth."""
 from __future__ import annotations
 
 import csv
-import importlib.util
-from pathlib import Path
 
+import benchmark_module
 import numpy as np
 from legofn.io import write_poses_kitti
 from legofn.runner import LOOP_FIELDS, write_loop_poses_csv, write_loops_csv
 
-ROOT = Path(__file__).resolve().parents[2]
-
 
 def _loop_errors():
-    spec = importlib.util.spec_from_file_location(
-        "loop_errors", ROOT / "benchmarks" / "loop_errors.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return benchmark_module.load("loop_errors")
 
 
 def _pose(yaw: float, t) -> np.ndarray:
