@@ -25,6 +25,7 @@ class Block:
     bend_m: float = 0.6
     jitter_m: float = 0.2
     missing_prob: float = 0.05
+    clones: bool = False  # every tree the same shape (with jitter 0 and no gaps: a periodic block)
 
     def to_world(self, xy: np.ndarray) -> np.ndarray:
         c, s = np.cos(self.yaw_rad), np.sin(self.yaw_rad)
@@ -91,9 +92,14 @@ def tree_prims(
     ground_h: np.ndarray,
     row_yaw: np.ndarray,
     blobs: int = 4,
+    clones: bool = False,
 ):
-    """Trunks (cylinders) and crowns (clusters of porous ellipsoids) of trees at xy."""
+    """Trunks (cylinders) and crowns (clusters of porous ellipsoids) of trees at xy; with
+    `clones` every tree has the same shape (its leaves still differ: they are hashed by place)."""
     n = len(xy)
+    if clones and n > 0:
+        one = tree_prims(rng, np.zeros((1, 2)), np.zeros(1), np.zeros(1), blobs)
+        return tuple(_tile(p, xy, ground_h, row_yaw) for p in one)
     trunk_r = rng.uniform(0.05, 0.11, n)
     crown_base = rng.uniform(0.4, 0.7, n)
     trunks = Prims.make(
@@ -118,6 +124,35 @@ def tree_prims(
         ELLIPSOID, centre, size, yaw, CANOPY, rng.uniform(0.35, 0.55, k), rng.uniform(2.0, 4.0, k)
     )
     return trunks, crowns
+
+
+def _tile(one: Prims, xy: np.ndarray, ground_h: np.ndarray, row_yaw: np.ndarray) -> Prims:
+    """The primitives of one tree at the origin copied to every tree at xy, turned by its row's
+    yaw and standing on its ground height."""
+    k = len(one)
+    yaw = np.repeat(row_yaw, k)
+    c, s = np.cos(yaw), np.sin(yaw)
+    x, y, z = (np.tile(one.center[:, i], len(xy)) for i in range(3))
+    centre = np.column_stack(
+        [
+            c * x - s * y + np.repeat(xy[:, 0], k),
+            s * x + c * y + np.repeat(xy[:, 1], k),
+            z + np.repeat(ground_h, k),
+        ]
+    )
+
+    def tile(v):
+        return np.tile(v, (len(xy),) + (1,) * (v.ndim - 1))
+
+    return Prims(
+        one.kind,
+        centre,
+        tile(one.size),
+        tile(one.yaw_rad) + yaw,
+        tile(one.label),
+        tile(one.reflectivity),
+        tile(one.density_per_m),
+    )
 
 
 def structures_around(

@@ -191,7 +191,7 @@ def orchard_scene(
         xy = b.trees(rng)
         xy = xy[clear(xy, 1.2)]
         yaw = np.full(len(xy), b.yaw_rad)
-        t, c = tree_prims(rng, xy, ground.height(xy[:, 0], xy[:, 1]), yaw)
+        t, c = tree_prims(rng, xy, ground.height(xy[:, 0], xy[:, 1]), yaw, clones=b.clones)
         trunks.append(t)
         crowns.append(c)
         pe = b.end_posts()
