@@ -23,9 +23,12 @@ def test_dufomap_fed_like_the_benchmark_removes_an_approaching_person():
     # Measured: SA 100.00 %, DA 60.6 % (its recipe: 0.1 m, d_s 0.2, d_p 1).
     assert sa > 0.999 and da > 0.5, (sa, da)
     # The points moved to the world first, only the sensor's position given: the same labels,
-    # so the harness's 4x4 T_world_lidar is read as DUFOMap means it.
+    # so the harness's 4x4 T_world_lidar is read as DUFOMap means it (all but points on voxel
+    # boundaries, which the two roundings of the transform can put either side, and DUFOMap's
+    # threads do not always split alike: exact equality failed in 2 of 16 runs).
     world = check.dufomap_labels(scans, poses, 0.1, 0.2, 1, check.FEEDS[1])
-    assert np.array_equal(np.concatenate(harness), np.concatenate(world))
+    agree = np.mean(np.concatenate(harness) == np.concatenate(world))
+    assert agree > 0.999, agree  # the inverted pose below: over 2 % of the points differ
     # An inverted pose (the wrong convention) loses static points.
     wrong = check.dufomap_labels(scans, poses, 0.1, 0.2, 1, check.FEEDS[2])
     assert check.scores(labels, wrong)[0] < 0.98
