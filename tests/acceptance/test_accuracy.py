@@ -16,6 +16,7 @@ import pytest
 from legofn import Pipeline
 from legofn.config import default_config
 from legofn.eval import Trajectory, ate
+from legofn.geometry import rotation_angle_rad
 from legofn.sim import simulate
 
 # Every 5th sweep (0.4-0.75 m between scans), 225-260 scans per cut: 30-60 s per cut for the
@@ -101,7 +102,7 @@ def test_fn_accepts_no_false_loop(cut):
         rel_gt = np.linalg.inv(gt[m]) @ gt[q]
         error = np.linalg.inv(rel_gt) @ np.asarray(e["T_match_query"])
         error_m = float(np.linalg.norm(error[:3, 3]))
-        error_rad = float(np.arccos(np.clip((np.trace(error[:3, :3]) - 1) / 2, -1, 1)))
+        error_rad = float(rotation_angle_rad(error[:3, :3]))
         gap_m = float(np.linalg.norm(rel_gt[:3, 3]))
         where = f"{cut['name']} loop {q}-{m}"
         assert gap_m < revisit_m + LOOP_POSE_TOLERANCE_M, f"{where}: {gap_m:.1f} m"

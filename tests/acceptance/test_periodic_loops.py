@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from legofn import Pipeline
+from legofn.geometry import rotation_angle_rad
 from legofn.sim import scenarios, simulate
 from legofn.sim.orchard import Block, tree_prims
 from legofn.sim.paths import join
@@ -73,7 +74,7 @@ def test_fn_accepts_no_alias_in_a_periodic_orchard(periodic_run):
         q, m = e["query"], e["match"]
         error = np.linalg.inv(np.linalg.inv(gt[m]) @ gt[q]) @ np.asarray(e["T_match_query"])
         error_m = float(np.linalg.norm(error[:3, 3]))
-        error_rad = float(np.arccos(np.clip((np.trace(error[:3, :3]) - 1) / 2, -1, 1)))
+        error_rad = float(rotation_angle_rad(error[:3, :3]))
         if error_m > WRONG_M or error_rad > WRONG_RAD:
             wrong.append((q, m, round(error_m, 2), round(np.degrees(error_rad), 1)))
     assert not wrong, f"wrong loops (query, match, m, deg): {wrong}"
