@@ -92,8 +92,8 @@ class Pipeline:
 
     def finish(self) -> None:
         """Ends the run: the final pass of dynamic-object removal over all keyframes at their
-        final poses, with the free space of the scans between keyframes (movers seen only by
-        later scans). Call it before map()."""
+        final poses (movers seen only by later keyframes), with dynamic_removal.final_scan_stride
+        > 0 the free space of scans between keyframes too. Call it before map()."""
         self._pipeline.finish()
 
     def loop_events(self) -> list[dict]:
